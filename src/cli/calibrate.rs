@@ -1,0 +1,142 @@
+//! `voxarm calibrate PROJECT`: solve every camera from its stored correspondences and write
+//! the matrices back into the project (atomically).
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use anyhow::Context;
+use serde_json::json;
+
+use super::Outcome;
+use crate::engine::calib::{self, Method};
+use crate::engine::camera::matrix_to_rows;
+use crate::engine::project::Project;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The project file (project.json).
+    pub project: PathBuf,
+    /// Solver: paper (eq. 5 as published), dlt (normalised, default) or refined (dlt + LM).
+    #[arg(long, value_parser = parse_method)]
+    pub method: Option<Method>,
+    /// With `--method refined`: also estimate radial distortion k1, k2.
+    #[arg(long)]
+    pub distortion: bool,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn parse_method(s: &str) -> Result<Method, String> {
+    Method::ALL
+        .into_iter()
+        .find(|m| m.name() == s)
+        .ok_or_else(|| format!("unknown method '{s}': use paper, dlt or refined"))
+}
+
+pub fn run(args: &Args) -> anyhow::Result<Outcome> {
+    let mut project = Project::load(&args.project)?;
+    let target = project.load_target(&args.project)?;
+    let mut config = project.calibration;
+    if let Some(method) = args.method {
+        config.method = method;
+    }
+    config.distortion |= args.distortion;
+    if config.distortion && config.method != Method::Refined {
+        anyhow::bail!(
+            "--distortion needs --method refined (only the refined solver models the lens)"
+        );
+    }
+    let mut cameras_json = Vec::new();
+    let mut text = String::new();
+    let mut failures = 0;
+    for cam in &mut project.cameras {
+        let report = calib::calibrate(
+            &cam.name,
+            cam.image_size_px,
+            &target,
+            &cam.correspondences,
+            &config,
+        );
+        match report {
+            Ok(r) => {
+                cam.image_from_world = Some(matrix_to_rows(r.camera.image_from_world()));
+                cam.distortion = r.camera.distortion();
+                let c = r.camera.center_in_world();
+                let loo: Vec<Option<f64>> = r.points.iter().map(|p| p.loo_px).collect();
+                cameras_json.push(json!({
+                    "name": cam.name,
+                    "points": r.points.len(),
+                    "rms_px": r.rms_px,
+                    "max_px": r.max_px,
+                    "center_cm": [c.x, c.y, c.z],
+                    "condition": r.condition,
+                    "center_sigma_cm": r.center_sigma_cm,
+                    "loo_px": loo,
+                }));
+                write_text(&mut text, &cam.name, &r);
+            }
+            Err(e) => {
+                failures += 1;
+                cameras_json.push(json!({ "name": cam.name, "error": e.to_string() }));
+                let _ = writeln!(text, "{}: NOT SOLVED: {e}", cam.name);
+            }
+        }
+    }
+    project.calibration = config;
+    project.save(&args.project).with_context(|| {
+        format!(
+            "saving the calibrated project to {}",
+            args.project.display()
+        )
+    })?;
+    let _ = writeln!(
+        text,
+        "wrote {} ({} of {} cameras solved, method {})",
+        args.project.display(),
+        project.cameras.len() - failures,
+        project.cameras.len(),
+        config.method.name()
+    );
+    Ok(Outcome {
+        json: json!({ "method": config.method.name(), "cameras": cameras_json }),
+        text,
+        exit_code: i32::from(failures > 0) * 2,
+    })
+}
+
+/// Points whose leave-one-out residual is this many times the RMS are flagged as suspects.
+const SUSPECT_LOO_FACTOR: f64 = 3.0;
+
+fn write_text(text: &mut String, name: &str, r: &calib::CalibReport) {
+    let c = r.camera.center_in_world();
+    let _ = writeln!(
+        text,
+        "{name}: {} points, RMS {:.3} px, max {:.3} px, condition {:.3e}, centre ({:.2}, {:.2}, {:.2}) cm{}",
+        r.points.len(),
+        r.rms_px,
+        r.max_px,
+        r.condition,
+        c.x,
+        c.y,
+        c.z,
+        r.center_sigma_cm
+            .map_or_else(String::new, |s| format!(" +- {s:.2} cm"))
+    );
+    for p in &r.points {
+        let loo = p
+            .loo_px
+            .map_or_else(|| "-".to_string(), |v| format!("{v:.3}"));
+        let suspect = p
+            .loo_px
+            .is_some_and(|v| v > SUSPECT_LOO_FACTOR * r.rms_px.max(0.5));
+        let _ = writeln!(
+            text,
+            "  {:<12} residual {:>8.3} px  leave-one-out {:>8} px{}",
+            p.point,
+            p.residual_px,
+            loo,
+            if suspect { "  <- check this click" } else { "" }
+        );
+    }
+}

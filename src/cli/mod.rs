@@ -1,0 +1,67 @@
+//! The `voxarm` command line: one file per subcommand, each a thin call into the engine.
+//!
+//! Every subcommand that reports takes `--json` and then prints exactly one JSON object on
+//! stdout (also on failure: `{"error": "..."}`); otherwise it prints text for people.
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+pub mod calibrate;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "voxarm",
+    version,
+    about = "Markerless arm motion capture from calibrated cameras"
+)]
+pub struct Cli {
+    /// Project to open in the workbench (default: the built-in demo).
+    #[arg(long, global = false)]
+    pub project: Option<PathBuf>,
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Solve every camera's projection matrix from the clicked reference points.
+    Calibrate(calibrate::Args),
+}
+
+/// Runs a subcommand; returns the process exit code.
+pub fn run(command: Command) -> i32 {
+    match command {
+        Command::Calibrate(args) => report(args.json, calibrate::run(&args)),
+    }
+}
+
+/// Prints a subcommand's outcome: the JSON object (or `{"error"}`) with `--json`, text otherwise.
+fn report(json: bool, outcome: anyhow::Result<Outcome>) -> i32 {
+    match outcome {
+        Ok(outcome) => {
+            if json {
+                println!("{}", outcome.json);
+            } else {
+                print!("{}", outcome.text);
+            }
+            outcome.exit_code
+        }
+        Err(e) => {
+            let message = format!("{e:#}");
+            if json {
+                println!("{}", serde_json::json!({ "error": message }));
+            } else {
+                eprintln!("error: {message}");
+            }
+            1
+        }
+    }
+}
+
+/// What a subcommand produced: both renderings, and the exit code (non-zero on partial failure).
+pub struct Outcome {
+    pub json: serde_json::Value,
+    pub text: String,
+    pub exit_code: i32,
+}

@@ -1,0 +1,477 @@
+//! Camera calibration from clicked reference points (paper section 2.1).
+//!
+//! Each correspondence pairs a target point (known world position, cm) with the pixel where
+//! the user clicked it. Three solvers:
+//! - [`Method::Paper`]: exactly the paper's eq. 5: `C34 = 1`, 11 unknowns, least squares by
+//!   the normal equations `c = (A^T A)^-1 A^T R`, raw pixel and cm coordinates. Kept for
+//!   comparison: it squares the condition number and minimises an algebraic error.
+//! - [`Method::Dlt`] (default): Hartley-normalised homogeneous DLT, solved by SVD.
+//! - [`Method::Refined`]: `Dlt`, then Levenberg-Marquardt on the reprojection error in pixels
+//!   over `K` (5), rotation (3), translation (3) and optionally radial distortion k1, k2.
+//!
+//! The report gives per-point residuals, RMS and max (px), the condition number of the solved
+//! system, the camera centre, and per point the leave-one-out residual: the error that point
+//! would have if the camera were solved without it, which exposes mis-clicked points.
+//! World frame: right-handed, cm (X front, Y the person's left, Z up); pixels y down.
+
+use glam::{DVec2, DVec3};
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix3x4, Matrix4};
+use serde::{Deserialize, Serialize};
+
+use super::camera::{Camera, CameraError};
+use super::target::Target;
+
+mod refine;
+
+/// A DLT needs 6 points: 11 unknowns, 2 equations per point.
+pub const MIN_POINTS: usize = 6;
+
+/// Point sets whose thickness (RMS distance to their best plane) is under this share of their
+/// extent are "nearly coplanar": click noise then swamps the out-of-plane information and the
+/// 3x4 matrix is not determined (a plane only fixes a homography).
+pub const NEAR_COPLANAR_REL: f64 = 0.02;
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    Paper,
+    #[default]
+    Dlt,
+    Refined,
+}
+
+impl Method {
+    pub const ALL: [Method; 3] = [Method::Paper, Method::Dlt, Method::Refined];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Paper => "paper",
+            Method::Dlt => "dlt",
+            Method::Refined => "refined",
+        }
+    }
+}
+
+/// One clicked point: a target point's name and where it was clicked.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Correspondence {
+    pub point: String,
+    pub pixel_px: [f64; 2],
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CalibConfig {
+    pub method: Method,
+    /// Estimate radial distortion k1, k2 (only with `refined`; needs 7 points).
+    pub distortion: bool,
+    /// Compute leave-one-out residuals (one extra solve per point).
+    pub leave_one_out: bool,
+}
+
+impl Default for CalibConfig {
+    fn default() -> Self {
+        Self {
+            method: Method::Dlt,
+            distortion: false,
+            leave_one_out: true,
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum CalibError {
+    #[error("camera '{camera}': {got} points clicked, {need} needed; click more reference points")]
+    TooFewPoints {
+        camera: String,
+        got: usize,
+        need: usize,
+    },
+    #[error(
+        "camera '{camera}': the {count} clicked points lie (nearly) on one plane ({thickness_cm:.2} cm off the plane over a spread of {extent_cm:.1} cm); click points off that plane, e.g. on another face of the cube"
+    )]
+    Coplanar {
+        camera: String,
+        count: usize,
+        thickness_cm: f64,
+        extent_cm: f64,
+    },
+    #[error("camera '{camera}': point '{point}' is clicked twice; delete one of the two clicks")]
+    DuplicatePoint { camera: String, point: String },
+    #[error(
+        "camera '{camera}': the click on '{point}' has a NaN or infinite pixel coordinate; click it again"
+    )]
+    NonFinitePixel { camera: String, point: String },
+    #[error(
+        "camera '{camera}': point '{point}' is not in target '{target}'; use a name from the target file"
+    )]
+    UnknownPoint {
+        camera: String,
+        point: String,
+        target: String,
+    },
+    #[error(
+        "camera '{camera}': after solving, point '{point}' lies behind the camera; check for clicks given to the wrong point or the wrong camera"
+    )]
+    PointBehindCamera { camera: String, point: String },
+    #[error(
+        "camera '{camera}': the solve is degenerate ({reason}); click points spread over the whole cube"
+    )]
+    Degenerate { camera: String, reason: String },
+}
+
+/// Result for one clicked point.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PointReport {
+    pub point: String,
+    pub clicked_px: [f64; 2],
+    pub projected_px: [f64; 2],
+    pub residual_px: f64,
+    /// Residual of this point when solved without it (`None` with only 6 points).
+    pub loo_px: Option<f64>,
+}
+
+/// A solved camera and how well it fits its clicks.
+#[derive(Clone, Debug)]
+pub struct CalibReport {
+    pub camera: Camera,
+    pub method: Method,
+    pub points: Vec<PointReport>,
+    pub rms_px: f64,
+    pub max_px: f64,
+    /// Condition number of the solved linear system: `cond(A^T A)` for `paper` (the matrix it
+    /// inverts), `sigma_1 / sigma_11` of the normalised design matrix for `dlt`/`refined`.
+    pub condition: f64,
+    /// Predicted standard error of the camera centre in cm (click noise estimated from the
+    /// residuals, propagated to first order); `None` without redundant points.
+    pub center_sigma_cm: Option<f64>,
+}
+
+struct Checked {
+    names: Vec<String>,
+    world: Vec<DVec3>,
+    pixels: Vec<DVec2>,
+}
+
+/// Solves one camera.
+pub fn calibrate(
+    camera_name: &str,
+    image_size_px: [u32; 2],
+    target: &Target,
+    correspondences: &[Correspondence],
+    config: &CalibConfig,
+) -> Result<CalibReport, CalibError> {
+    let checked = check_input(camera_name, target, correspondences, config)?;
+    let (camera, condition) = solve(camera_name, image_size_px, &checked, config)?;
+    let mut points = Vec::with_capacity(checked.names.len());
+    for i in 0..checked.names.len() {
+        let (projected, depth) = camera.project_with_depth(checked.world[i]);
+        if depth <= 0.0 {
+            return Err(CalibError::PointBehindCamera {
+                camera: camera_name.to_string(),
+                point: checked.names[i].clone(),
+            });
+        }
+        points.push(PointReport {
+            point: checked.names[i].clone(),
+            clicked_px: checked.pixels[i].to_array(),
+            projected_px: projected.to_array(),
+            residual_px: (projected - checked.pixels[i]).length(),
+            loo_px: None,
+        });
+    }
+    if config.leave_one_out {
+        for (i, report) in points.iter_mut().enumerate() {
+            report.loo_px = leave_one_out(camera_name, image_size_px, &checked, config, i);
+        }
+    }
+    let n = points.len() as f64;
+    let rms_px = (points.iter().map(|p| p.residual_px.powi(2)).sum::<f64>() / n).sqrt();
+    let max_px = points.iter().map(|p| p.residual_px).fold(0.0, f64::max);
+    let with_distortion = config.method == Method::Refined && config.distortion;
+    let center_sigma_cm =
+        refine::center_sigma_cm(&camera, &checked.world, &checked.pixels, with_distortion);
+    Ok(CalibReport {
+        center_sigma_cm,
+        camera,
+        method: config.method,
+        points,
+        rms_px,
+        max_px,
+        condition,
+    })
+}
+
+fn leave_one_out(
+    camera_name: &str,
+    image_size_px: [u32; 2],
+    checked: &Checked,
+    config: &CalibConfig,
+    left_out: usize,
+) -> Option<f64> {
+    let rest = Checked {
+        names: without(&checked.names, left_out),
+        world: without(&checked.world, left_out),
+        pixels: without(&checked.pixels, left_out),
+    };
+    if rest.names.len() < need_points(config) || coplanarity(&rest.world).0 {
+        return None;
+    }
+    let (camera, _) = solve(camera_name, image_size_px, &rest, config).ok()?;
+    let projected = camera.project(checked.world[left_out])?;
+    Some((projected - checked.pixels[left_out]).length())
+}
+
+fn without<T: Clone>(items: &[T], index: usize) -> Vec<T> {
+    let mut out = items.to_vec();
+    out.remove(index);
+    out
+}
+
+fn need_points(config: &CalibConfig) -> usize {
+    if config.method == Method::Refined && config.distortion {
+        MIN_POINTS + 1
+    } else {
+        MIN_POINTS
+    }
+}
+
+fn check_input(
+    camera: &str,
+    target: &Target,
+    correspondences: &[Correspondence],
+    config: &CalibConfig,
+) -> Result<Checked, CalibError> {
+    let camera_s = || camera.to_string();
+    let mut checked = Checked {
+        names: Vec::new(),
+        world: Vec::new(),
+        pixels: Vec::new(),
+    };
+    for c in correspondences {
+        if checked.names.contains(&c.point) {
+            return Err(CalibError::DuplicatePoint {
+                camera: camera_s(),
+                point: c.point.clone(),
+            });
+        }
+        let Some(p) = target.point(&c.point) else {
+            return Err(CalibError::UnknownPoint {
+                camera: camera_s(),
+                point: c.point.clone(),
+                target: target.name.clone(),
+            });
+        };
+        if !c.pixel_px.iter().all(|v| v.is_finite()) {
+            return Err(CalibError::NonFinitePixel {
+                camera: camera_s(),
+                point: c.point.clone(),
+            });
+        }
+        checked.names.push(c.point.clone());
+        checked.world.push(p.in_world_cm);
+        checked.pixels.push(DVec2::from(c.pixel_px));
+    }
+    let need = need_points(config);
+    if checked.names.len() < need {
+        return Err(CalibError::TooFewPoints {
+            camera: camera_s(),
+            got: checked.names.len(),
+            need,
+        });
+    }
+    let (flat, thickness_cm, extent_cm) = coplanarity(&checked.world);
+    if flat {
+        return Err(CalibError::Coplanar {
+            camera: camera_s(),
+            count: checked.names.len(),
+            thickness_cm,
+            extent_cm,
+        });
+    }
+    Ok(checked)
+}
+
+/// (nearly coplanar?, RMS distance to the best plane, RMS spread along the main axis).
+fn coplanarity(world: &[DVec3]) -> (bool, f64, f64) {
+    let n = world.len() as f64;
+    let mean: DVec3 = world.iter().copied().sum::<DVec3>() / n;
+    let m = DMatrix::from_fn(world.len(), 3, |r, c| (world[r] - mean)[c]);
+    let s = m.singular_values();
+    let max = s.max();
+    let min = s.min();
+    let thickness = min / n.sqrt();
+    let extent = max / n.sqrt();
+    (!(min > NEAR_COPLANAR_REL * max), thickness, extent)
+}
+
+fn solve(
+    camera_name: &str,
+    image_size_px: [u32; 2],
+    checked: &Checked,
+    config: &CalibConfig,
+) -> Result<(Camera, f64), CalibError> {
+    let degenerate = |reason: String| CalibError::Degenerate {
+        camera: camera_name.to_string(),
+        reason,
+    };
+    let to_camera = |m: Matrix3x4<f64>| {
+        Camera::new(camera_name, image_size_px, m).map_err(|e| match e {
+            CameraError::NonFinite { .. } => degenerate("the matrix has NaN entries".into()),
+            CameraError::Singular { .. } => degenerate("the matrix is singular".into()),
+            CameraError::EmptyImage { .. } => degenerate(e.to_string()),
+        })
+    };
+    match config.method {
+        Method::Paper => {
+            let (m, cond) = solve_paper(&checked.world, &checked.pixels)
+                .ok_or_else(|| degenerate("the normal equations are singular".into()))?;
+            Ok((to_camera(m)?, cond))
+        }
+        Method::Dlt => {
+            let (m, cond) = solve_dlt(&checked.world, &checked.pixels)
+                .ok_or_else(|| degenerate("the SVD did not converge".into()))?;
+            Ok((to_camera(m)?, cond))
+        }
+        Method::Refined => {
+            let (m, cond) = solve_dlt(&checked.world, &checked.pixels)
+                .ok_or_else(|| degenerate("the SVD did not converge".into()))?;
+            let initial = to_camera(m)?;
+            let refined =
+                refine::refine(&initial, &checked.world, &checked.pixels, config.distortion)
+                    .ok_or_else(|| degenerate("Levenberg-Marquardt failed".into()))?;
+            Ok((refined, cond))
+        }
+    }
+}
+
+/// The paper's eq. 5: `C34 = 1`, normal equations on raw coordinates.
+/// Returns the matrix and `cond(A^T A)`.
+pub fn solve_paper(world: &[DVec3], pixels: &[DVec2]) -> Option<(Matrix3x4<f64>, f64)> {
+    let n = world.len();
+    let mut a = DMatrix::<f64>::zeros(2 * n, 11);
+    let mut r = DVector::<f64>::zeros(2 * n);
+    for (i, (w, p)) in world.iter().zip(pixels).enumerate() {
+        let (x, y, z) = (w.x, w.y, w.z);
+        let row_u = [
+            x,
+            y,
+            z,
+            1.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            -x * p.x,
+            -y * p.x,
+            -z * p.x,
+        ];
+        let row_v = [
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            x,
+            y,
+            z,
+            1.0,
+            -x * p.y,
+            -y * p.y,
+            -z * p.y,
+        ];
+        for c in 0..11 {
+            a[(2 * i, c)] = row_u[c];
+            a[(2 * i + 1, c)] = row_v[c];
+        }
+        r[2 * i] = p.x;
+        r[2 * i + 1] = p.y;
+    }
+    let normal = a.transpose() * &a;
+    let rhs = a.transpose() * r;
+    let s = normal.singular_values();
+    let condition = s.max() / s.min();
+    let c = normal.lu().solve(&rhs)?;
+    if c.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let m = Matrix3x4::new(
+        c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10], 1.0,
+    );
+    Some((m, condition))
+}
+
+/// Hartley-normalised homogeneous DLT. Returns the matrix and `sigma_1 / sigma_11`.
+pub fn solve_dlt(world: &[DVec3], pixels: &[DVec2]) -> Option<(Matrix3x4<f64>, f64)> {
+    // Normalise so that coordinates are O(1): without it the design matrix mixes entries of
+    // 1 and 10^5 and its condition number (hence the error) explodes.
+    let t_image = similarity_2d(pixels);
+    let t_world = similarity_3d(world);
+    let n = world.len();
+    let mut a = DMatrix::<f64>::zeros(2 * n, 12);
+    for (i, (w, p)) in world.iter().zip(pixels).enumerate() {
+        let wn = t_world * nalgebra::Vector4::new(w.x, w.y, w.z, 1.0);
+        let pn = t_image * nalgebra::Vector3::new(p.x, p.y, 1.0);
+        for c in 0..4 {
+            a[(2 * i, c)] = wn[c];
+            a[(2 * i, 8 + c)] = -pn.x * wn[c];
+            a[(2 * i + 1, 4 + c)] = wn[c];
+            a[(2 * i + 1, 8 + c)] = -pn.y * wn[c];
+        }
+    }
+    let svd = a.svd(false, true);
+    let v_t = svd.v_t?;
+    let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
+    order.sort_by(|&i, &j| svd.singular_values[j].total_cmp(&svd.singular_values[i]));
+    let smallest = *order.last()?;
+    let second_smallest = order[order.len().checked_sub(2)?];
+    let condition = svd.singular_values[order[0]] / svd.singular_values[second_smallest];
+    let v = v_t.row(smallest);
+    let p_n = Matrix3x4::from_fn(|r, c| v[4 * r + c]);
+    let t_image_inv = t_image.try_inverse()?;
+    let m = t_image_inv * p_n * t_world;
+    Some((m, condition))
+}
+
+/// Translates the centroid to 0 and scales the mean distance to sqrt(2).
+fn similarity_2d(points: &[DVec2]) -> Matrix3<f64> {
+    let n = points.len() as f64;
+    let c: DVec2 = points.iter().copied().sum::<DVec2>() / n;
+    let mean_dist = points.iter().map(|p| (*p - c).length()).sum::<f64>() / n;
+    let s = if mean_dist > 0.0 {
+        std::f64::consts::SQRT_2 / mean_dist
+    } else {
+        1.0
+    };
+    Matrix3::new(s, 0.0, -s * c.x, 0.0, s, -s * c.y, 0.0, 0.0, 1.0)
+}
+
+/// Translates the centroid to 0 and scales the mean distance to sqrt(3).
+fn similarity_3d(points: &[DVec3]) -> Matrix4<f64> {
+    let n = points.len() as f64;
+    let c: DVec3 = points.iter().copied().sum::<DVec3>() / n;
+    let mean_dist = points.iter().map(|p| (*p - c).length()).sum::<f64>() / n;
+    let s = if mean_dist > 0.0 {
+        3f64.sqrt() / mean_dist
+    } else {
+        1.0
+    };
+    Matrix4::new(
+        s,
+        0.0,
+        0.0,
+        -s * c.x,
+        0.0,
+        s,
+        0.0,
+        -s * c.y,
+        0.0,
+        0.0,
+        s,
+        -s * c.z,
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+    )
+}

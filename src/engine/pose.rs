@@ -1,0 +1,331 @@
+//! The 8 motion parameters of the arms and their forward kinematics.
+//!
+//! Order of the parameter vector (degrees), per arm the shoulder's 3 DOF then the elbow:
+//! `[L flexion, L abduction, L twist, L elbow, R flexion, R abduction, R twist, R elbow]`.
+//!
+//! Zero pose: both arms hang straight down (-Z), elbows straight. Angles are in the torso
+//! frame (X front, Y left, Z up; the world frame turned by the torso's yaw), and the right arm
+//! is the mirror image of the left through the torso's XZ plane, so one number means the same
+//! anatomical motion on both sides:
+//! - flexion: the arm swings forward (+X) and up; 90 = pointing forward, 180 = straight up;
+//!   negative = extension (backward);
+//! - abduction: the arm swings out to its own side (+Y for the left arm, -Y for the right);
+//!   90 = horizontal to the side (the convention's singular pose: flexion and twist then turn
+//!   about the same axis); negative = across the body;
+//! - twist: rotation about the upper arm's own axis; positive = external rotation (with the
+//!   elbow bent at 90 in the zero pose, the forearm turns outward);
+//! - elbow: flexion of the forearm, 0 = straight; in the zero pose the forearm swings forward.
+//!
+//! Left shoulder rotation: `R = Ry(-flexion) * Rx(abduction) * Rz(twist)`; right shoulder:
+//! `S R S` with `S = diag(1, -1, 1)`, i.e. `Ry(-flexion) * Rx(-abduction) * Rz(-twist)`.
+//! Forearm: `R * Ry(-elbow)`. A segment's direction is its rotation applied to `(0, 0, -1)`.
+
+use glam::{DMat3, DVec3};
+use serde::{Deserialize, Serialize};
+
+pub const PARAM_COUNT: usize = 8;
+
+pub const PARAM_NAMES: [&str; PARAM_COUNT] = [
+    "left_shoulder_flexion",
+    "left_shoulder_abduction",
+    "left_shoulder_twist",
+    "left_elbow_flexion",
+    "right_shoulder_flexion",
+    "right_shoulder_abduction",
+    "right_shoulder_twist",
+    "right_elbow_flexion",
+];
+
+/// Anatomical joint limits (degrees) used by the studio and as the model's default limits.
+/// Wide enough for waving, reaching overhead and crossing the arms; abduction stops a little
+/// past the singular 90 (higher lateral poses are reached by flexion above 90).
+pub const DEFAULT_LIMITS_DEG: [[f64; 2]; 4] = [
+    [-90.0, 180.0], // flexion
+    [-60.0, 100.0], // abduction
+    [-90.0, 90.0],  // twist
+    [0.0, 150.0],   // elbow
+];
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Side {
+    Left,
+    Right,
+}
+
+impl Side {
+    pub const BOTH: [Side; 2] = [Side::Left, Side::Right];
+
+    /// Offset of this arm's four parameters in the parameter vector.
+    pub fn offset(self) -> usize {
+        match self {
+            Side::Left => 0,
+            Side::Right => 4,
+        }
+    }
+
+    /// +1 for the left arm, -1 for the right (the mirror through the XZ plane).
+    pub fn mirror(self) -> f64 {
+        match self {
+            Side::Left => 1.0,
+            Side::Right => -1.0,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Side::Left => "left",
+            Side::Right => "right",
+        }
+    }
+}
+
+/// One arm's angles in degrees.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ArmAngles {
+    pub flexion_deg: f64,
+    pub abduction_deg: f64,
+    pub twist_deg: f64,
+    pub elbow_deg: f64,
+}
+
+impl ArmAngles {
+    pub fn from_params(params_deg: &[f64; PARAM_COUNT], side: Side) -> Self {
+        let o = side.offset();
+        Self {
+            flexion_deg: params_deg[o],
+            abduction_deg: params_deg[o + 1],
+            twist_deg: params_deg[o + 2],
+            elbow_deg: params_deg[o + 3],
+        }
+    }
+
+    pub fn write_to(&self, params_deg: &mut [f64; PARAM_COUNT], side: Side) {
+        let o = side.offset();
+        params_deg[o] = self.flexion_deg;
+        params_deg[o + 1] = self.abduction_deg;
+        params_deg[o + 2] = self.twist_deg;
+        params_deg[o + 3] = self.elbow_deg;
+    }
+
+    /// Clamps every angle into [`DEFAULT_LIMITS_DEG`].
+    #[must_use]
+    pub fn clamped(&self) -> Self {
+        let l = DEFAULT_LIMITS_DEG;
+        Self {
+            flexion_deg: self.flexion_deg.clamp(l[0][0], l[0][1]),
+            abduction_deg: self.abduction_deg.clamp(l[1][0], l[1][1]),
+            twist_deg: self.twist_deg.clamp(l[2][0], l[2][1]),
+            elbow_deg: self.elbow_deg.clamp(l[3][0], l[3][1]),
+        }
+    }
+}
+
+/// Rotation of the upper arm in the torso frame.
+pub fn shoulder_rotation(side: Side, angles: &ArmAngles) -> DMat3 {
+    let m = side.mirror();
+    DMat3::from_rotation_y(-angles.flexion_deg.to_radians())
+        * DMat3::from_rotation_x(m * angles.abduction_deg.to_radians())
+        * DMat3::from_rotation_z(m * angles.twist_deg.to_radians())
+}
+
+/// Rotation of the forearm in the torso frame.
+pub fn forearm_rotation(side: Side, angles: &ArmAngles) -> DMat3 {
+    shoulder_rotation(side, angles) * DMat3::from_rotation_y(-angles.elbow_deg.to_radians())
+}
+
+/// Direction of a segment whose rest direction is straight down.
+pub const SEGMENT_REST_DIR: DVec3 = DVec3::new(0.0, 0.0, -1.0);
+
+/// Where the torso stands: position of its origin (the waist) and yaw about world Z.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TorsoPlacement {
+    pub position_cm: [f64; 3],
+    pub yaw_deg: f64,
+}
+
+impl TorsoPlacement {
+    pub fn world_from_torso_rotation(&self) -> DMat3 {
+        DMat3::from_rotation_z(self.yaw_deg.to_radians())
+    }
+
+    pub fn point_in_world(&self, point_in_torso: DVec3) -> DVec3 {
+        DVec3::from(self.position_cm) + self.world_from_torso_rotation() * point_in_torso
+    }
+}
+
+/// Bone lengths and the left shoulder's position in the torso frame (the right one mirrored).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmSkeleton {
+    pub left_shoulder_in_torso_cm: [f64; 3],
+    pub upper_arm_cm: f64,
+    pub forearm_cm: f64,
+}
+
+impl Default for ArmSkeleton {
+    /// An adult of about 175 cm: shoulders 46 cm above the waist and 38 cm apart,
+    /// upper arm 30 cm (shoulder to elbow), forearm 26 cm (elbow to wrist).
+    fn default() -> Self {
+        Self {
+            left_shoulder_in_torso_cm: [0.0, 19.0, 46.0],
+            upper_arm_cm: 30.0,
+            forearm_cm: 26.0,
+        }
+    }
+}
+
+impl ArmSkeleton {
+    pub fn shoulder_in_torso(&self, side: Side) -> DVec3 {
+        let [x, y, z] = self.left_shoulder_in_torso_cm;
+        DVec3::new(x, side.mirror() * y, z)
+    }
+}
+
+/// One arm's joints and segment rotations in the world.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ArmInWorld {
+    pub shoulder_cm: DVec3,
+    pub elbow_cm: DVec3,
+    pub wrist_cm: DVec3,
+    pub upper_arm_rotation: DMat3,
+    pub forearm_rotation: DMat3,
+}
+
+/// Forward kinematics of one arm.
+pub fn arm_in_world(
+    skeleton: &ArmSkeleton,
+    placement: &TorsoPlacement,
+    params_deg: &[f64; PARAM_COUNT],
+    side: Side,
+) -> ArmInWorld {
+    let angles = ArmAngles::from_params(params_deg, side);
+    let world_from_torso = placement.world_from_torso_rotation();
+    let upper = world_from_torso * shoulder_rotation(side, &angles);
+    let fore = world_from_torso * forearm_rotation(side, &angles);
+    let shoulder = placement.point_in_world(skeleton.shoulder_in_torso(side));
+    let elbow = shoulder + upper * SEGMENT_REST_DIR * skeleton.upper_arm_cm;
+    let wrist = elbow + fore * SEGMENT_REST_DIR * skeleton.forearm_cm;
+    ArmInWorld {
+        shoulder_cm: shoulder,
+        elbow_cm: elbow,
+        wrist_cm: wrist,
+        upper_arm_rotation: upper,
+        forearm_rotation: fore,
+    }
+}
+
+/// Angles that point the upper arm along `upper_dir` and the forearm along `forearm_dir`
+/// (both in the torso frame, any length). With a nearly straight elbow the twist is not
+/// observable and `previous_twist_deg` is kept.
+pub fn angles_from_directions(
+    side: Side,
+    upper_dir: DVec3,
+    forearm_dir: DVec3,
+    previous_twist_deg: f64,
+) -> Option<ArmAngles> {
+    let m = side.mirror();
+    // Work in the left arm's mirror image.
+    let u = upper_dir.try_normalize()?;
+    let v = forearm_dir.try_normalize()?;
+    let u = DVec3::new(u.x, m * u.y, u.z);
+    let v = DVec3::new(v.x, m * v.y, v.z);
+    // u = (cos a sin f, sin a, -cos a cos f)
+    let abduction = u.y.clamp(-1.0, 1.0).asin();
+    let flexion = u.x.atan2(-u.z);
+    let without_twist = DMat3::from_rotation_y(-flexion) * DMat3::from_rotation_x(abduction);
+    // w = (sin e cos t, sin e sin t, -cos e)
+    let w = without_twist.transpose() * v;
+    let elbow = (-w.z).clamp(-1.0, 1.0).acos();
+    let sin_e = elbow.sin();
+    let twist = if sin_e > (5.0f64).to_radians().sin() {
+        w.y.atan2(w.x).to_degrees()
+    } else {
+        previous_twist_deg
+    };
+    Some(ArmAngles {
+        flexion_deg: flexion.to_degrees(),
+        abduction_deg: abduction.to_degrees(),
+        twist_deg: twist,
+        elbow_deg: elbow.to_degrees(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn dir(side: Side, angles: ArmAngles) -> (DVec3, DVec3) {
+        (
+            shoulder_rotation(side, &angles) * SEGMENT_REST_DIR,
+            forearm_rotation(side, &angles) * SEGMENT_REST_DIR,
+        )
+    }
+
+    #[test]
+    fn conventions_match_the_docs() {
+        let a = |f, ab, t, e| ArmAngles {
+            flexion_deg: f,
+            abduction_deg: ab,
+            twist_deg: t,
+            elbow_deg: e,
+        };
+        let (u, _) = dir(Side::Left, a(90.0, 0.0, 0.0, 0.0));
+        assert_relative_eq!(u, DVec3::X, epsilon = 1e-12);
+        let (u, _) = dir(Side::Left, a(0.0, 90.0, 0.0, 0.0));
+        assert_relative_eq!(u, DVec3::Y, epsilon = 1e-12);
+        let (u, _) = dir(Side::Right, a(0.0, 90.0, 0.0, 0.0));
+        assert_relative_eq!(u, -DVec3::Y, epsilon = 1e-12);
+        let (_, v) = dir(Side::Left, a(0.0, 0.0, 0.0, 90.0));
+        assert_relative_eq!(v, DVec3::X, epsilon = 1e-12);
+        let (_, v) = dir(Side::Left, a(0.0, 0.0, 90.0, 90.0));
+        assert_relative_eq!(v, DVec3::Y, epsilon = 1e-12);
+        let (_, v) = dir(Side::Right, a(0.0, 0.0, 90.0, 90.0));
+        assert_relative_eq!(v, -DVec3::Y, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn directions_give_back_the_angles() {
+        for side in Side::BOTH {
+            for (f, ab, t, e) in [
+                (30.0, 20.0, -40.0, 70.0),
+                (120.0, -10.0, 35.0, 100.0),
+                (-30.0, 60.0, 10.0, 45.0),
+            ] {
+                let angles = ArmAngles {
+                    flexion_deg: f,
+                    abduction_deg: ab,
+                    twist_deg: t,
+                    elbow_deg: e,
+                };
+                let (u, v) = dir(side, angles);
+                let back = angles_from_directions(side, u, v, 0.0).unwrap();
+                assert_relative_eq!(back.flexion_deg, f, epsilon = 1e-9);
+                assert_relative_eq!(back.abduction_deg, ab, epsilon = 1e-9);
+                assert_relative_eq!(back.twist_deg, t, epsilon = 1e-9);
+                assert_relative_eq!(back.elbow_deg, e, epsilon = 1e-9);
+            }
+        }
+    }
+
+    #[test]
+    fn forward_kinematics_keeps_bone_lengths() {
+        let skeleton = ArmSkeleton::default();
+        let placement = TorsoPlacement {
+            position_cm: [5.0, -3.0, 1.0],
+            yaw_deg: 30.0,
+        };
+        let params = [40.0, 20.0, 10.0, 80.0, 100.0, 5.0, -20.0, 30.0];
+        for side in Side::BOTH {
+            let arm = arm_in_world(&skeleton, &placement, &params, side);
+            assert_relative_eq!(
+                (arm.elbow_cm - arm.shoulder_cm).length(),
+                30.0,
+                epsilon = 1e-9
+            );
+            assert_relative_eq!((arm.wrist_cm - arm.elbow_cm).length(), 26.0, epsilon = 1e-9);
+        }
+    }
+}

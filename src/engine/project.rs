@@ -1,0 +1,326 @@
+//! The project file: everything a session knows about one recording, as versioned JSON.
+//!
+//! Layout (version 1), paths relative to the project file's folder:
+//! ```json
+//! {
+//!   "version": 1,
+//!   "name": "demo",
+//!   "target": "target.json",
+//!   "calibration": {"method": "dlt", "distortion": false, "leave_one_out": true},
+//!   "fps": 30.0,
+//!   "frame_count": 150,
+//!   "cameras": [{
+//!     "name": "front",
+//!     "image_size_px": [640, 480],
+//!     "image_from_world": [[..4], [..4], [..4]],      // null until calibrated
+//!     "distortion": {"k1": 0.0, "k2": 0.0},            // optional
+//!     "correspondences": [{"point": "corner_000", "pixel_px": [312.4, 288.9]}],
+//!     "images": {"background": "images/front/background.png",
+//!                "calibration": "images/front/calibration.png",
+//!                "frames": "images/front/frame_%06d.png"}
+//!   }]
+//! }
+//! ```
+//! A file with a higher `version`, or with fields this build does not know, is refused with
+//! an error that says so rather than being half-read. Saves are atomic ([`fsutil`]).
+
+use std::collections::HashSet;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::calib::{CalibConfig, Correspondence};
+use super::camera::{Camera, CameraError, RadialDistortion, matrix_from_rows};
+use super::fsutil::{self, FsError};
+use super::target::{Target, TargetError};
+
+pub const PROJECT_VERSION: u32 = 1;
+
+#[derive(Debug, thiserror::Error)]
+pub enum ProjectError {
+    #[error(transparent)]
+    Io(#[from] FsError),
+    #[error("{path} is not a valid project file: {message}")]
+    Parse { path: PathBuf, message: String },
+    #[error("{path} has no \"version\" field; is it a voxarm project file?")]
+    MissingVersion { path: PathBuf },
+    #[error(
+        "{path} was written by a newer voxarm (project version {found}); this build reads version {supported}: update voxarm"
+    )]
+    NewerVersion {
+        path: PathBuf,
+        found: u64,
+        supported: u32,
+    },
+    #[error("{path}: camera name '{name}' appears twice; give every camera its own name")]
+    DuplicateCamera { path: PathBuf, name: String },
+    #[error("{path}: the project has no cameras; add at least one")]
+    NoCameras { path: PathBuf },
+    #[error("camera '{camera}' has no projection matrix yet; run `voxarm calibrate` first")]
+    NotCalibrated { camera: String },
+    #[error(transparent)]
+    Camera(#[from] CameraError),
+    #[error(transparent)]
+    Target(#[from] TargetError),
+}
+
+/// Image files of one camera.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraImages {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub background: Option<PathBuf>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<PathBuf>,
+    /// Frame path pattern with a printf-style index, e.g. `images/front/frame_%06d.png`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frames: Option<String>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProjectCamera {
+    pub name: String,
+    pub image_size_px: [u32; 2],
+    #[serde(default)]
+    pub image_from_world: Option<[[f64; 4]; 3]>,
+    #[serde(default, skip_serializing_if = "RadialDistortion::is_zero")]
+    pub distortion: RadialDistortion,
+    #[serde(default)]
+    pub correspondences: Vec<Correspondence>,
+    #[serde(default)]
+    pub images: CameraImages,
+}
+
+impl ProjectCamera {
+    /// The calibrated camera, or an error saying it needs calibrating.
+    pub fn camera(&self) -> Result<Camera, ProjectError> {
+        let Some(rows) = &self.image_from_world else {
+            return Err(ProjectError::NotCalibrated {
+                camera: self.name.clone(),
+            });
+        };
+        Ok(
+            Camera::new(&self.name, self.image_size_px, matrix_from_rows(rows))?
+                .with_distortion(self.distortion),
+        )
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Project {
+    pub version: u32,
+    pub name: String,
+    /// Calibration target file; `None` means the built-in 50 cm cube.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target: Option<PathBuf>,
+    #[serde(default)]
+    pub calibration: CalibConfig,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fps: Option<f64>,
+    #[serde(default)]
+    pub frame_count: usize,
+    pub cameras: Vec<ProjectCamera>,
+}
+
+#[derive(Deserialize)]
+struct VersionProbe {
+    version: Option<serde_json::Value>,
+}
+
+impl Project {
+    pub fn new(name: impl Into<String>, cameras: Vec<ProjectCamera>) -> Self {
+        Self {
+            version: PROJECT_VERSION,
+            name: name.into(),
+            target: None,
+            calibration: CalibConfig::default(),
+            fps: None,
+            frame_count: 0,
+            cameras,
+        }
+    }
+
+    pub fn load(path: &Path) -> Result<Self, ProjectError> {
+        let text = fsutil::read_to_string(path)?;
+        Self::from_json(&text, path)
+    }
+
+    /// Parses project JSON; `path` is only used in messages.
+    pub fn from_json(text: &str, path: &Path) -> Result<Self, ProjectError> {
+        let parse_err = |e: serde_json::Error| ProjectError::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        };
+        let probe: VersionProbe = serde_json::from_str(text).map_err(parse_err)?;
+        let Some(version) = probe.version else {
+            return Err(ProjectError::MissingVersion {
+                path: path.to_path_buf(),
+            });
+        };
+        let Some(version) = version.as_u64() else {
+            return Err(ProjectError::Parse {
+                path: path.to_path_buf(),
+                message: format!("\"version\" must be a whole number, found {version}"),
+            });
+        };
+        if version > u64::from(PROJECT_VERSION) {
+            return Err(ProjectError::NewerVersion {
+                path: path.to_path_buf(),
+                found: version,
+                supported: PROJECT_VERSION,
+            });
+        }
+        let project: Project = serde_json::from_str(text).map_err(|e| {
+            let message = e.to_string();
+            let message = if message.starts_with("unknown field") {
+                format!(
+                    "{message}; the file may come from a newer voxarm or have a typo in a field name"
+                )
+            } else {
+                message
+            };
+            ProjectError::Parse {
+                path: path.to_path_buf(),
+                message,
+            }
+        })?;
+        project.validate(path)?;
+        Ok(project)
+    }
+
+    fn validate(&self, path: &Path) -> Result<(), ProjectError> {
+        if self.cameras.is_empty() {
+            return Err(ProjectError::NoCameras {
+                path: path.to_path_buf(),
+            });
+        }
+        let mut names = HashSet::new();
+        for cam in &self.cameras {
+            if !names.insert(cam.name.as_str()) {
+                return Err(ProjectError::DuplicateCamera {
+                    path: path.to_path_buf(),
+                    name: cam.name.clone(),
+                });
+            }
+            if cam.image_from_world.is_some() {
+                cam.camera()?;
+            }
+        }
+        Ok(())
+    }
+
+    pub fn to_json(&self) -> String {
+        // Serialising plain data with string keys cannot fail.
+        serde_json::to_string_pretty(self).unwrap_or_default() + "\n"
+    }
+
+    /// Saves atomically (temp file + rename, previous version kept as `.bak`).
+    pub fn save(&self, path: &Path) -> Result<(), ProjectError> {
+        Ok(fsutil::write_atomic(path, self.to_json().as_bytes())?)
+    }
+
+    /// Resolves a path stored in the project against the project file's folder.
+    pub fn resolve(project_path: &Path, stored: &Path) -> PathBuf {
+        if stored.is_absolute() {
+            stored.to_path_buf()
+        } else {
+            project_path
+                .parent()
+                .unwrap_or_else(|| Path::new("."))
+                .join(stored)
+        }
+    }
+
+    /// The calibration target (the built-in cube when none is named).
+    pub fn load_target(&self, project_path: &Path) -> Result<Target, ProjectError> {
+        match &self.target {
+            Some(stored) => Ok(Target::load(&Self::resolve(project_path, stored))?),
+            None => Ok(Target::cube50()),
+        }
+    }
+
+    pub fn camera(&self, name: &str) -> Option<&ProjectCamera> {
+        self.cameras.iter().find(|c| c.name == name)
+    }
+
+    /// Every camera, calibrated; an error names the first that is not.
+    pub fn solved_cameras(&self) -> Result<Vec<Camera>, ProjectError> {
+        self.cameras.iter().map(ProjectCamera::camera).collect()
+    }
+}
+
+/// Expands a printf-style frame pattern (`%d`, `%06d`) with an index.
+pub fn frame_path(pattern: &str, index: usize) -> String {
+    let Some(start) = pattern.find('%') else {
+        return pattern.to_string();
+    };
+    let rest = &pattern[start + 1..];
+    let Some(d) = rest.find('d') else {
+        return pattern.to_string();
+    };
+    let width: usize = rest[..d].trim_start_matches('0').parse().unwrap_or(0);
+    format!(
+        "{}{:0width$}{}",
+        &pattern[..start],
+        index,
+        &rest[d + 1..],
+        width = width
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample() -> Project {
+        Project::new(
+            "t",
+            vec![ProjectCamera {
+                name: "front".into(),
+                image_size_px: [640, 480],
+                image_from_world: None,
+                distortion: RadialDistortion::default(),
+                correspondences: vec![Correspondence {
+                    point: "corner_000".into(),
+                    pixel_px: [1.0, 2.0],
+                }],
+                images: CameraImages::default(),
+            }],
+        )
+    }
+
+    #[test]
+    fn round_trips_through_json() {
+        let p = sample();
+        let back = Project::from_json(&p.to_json(), Path::new("p.json")).unwrap();
+        assert_eq!(back, p);
+    }
+
+    #[test]
+    fn newer_versions_and_unknown_fields_are_refused_with_a_reason() {
+        let json = sample()
+            .to_json()
+            .replace("\"version\": 1", "\"version\": 2");
+        assert!(matches!(
+            Project::from_json(&json, Path::new("p.json")),
+            Err(ProjectError::NewerVersion { found: 2, .. })
+        ));
+        let json = sample()
+            .to_json()
+            .replacen("\"name\"", "\"colour\": 1, \"name\"", 1);
+        let err = Project::from_json(&json, Path::new("p.json")).unwrap_err();
+        assert!(err.to_string().contains("newer voxarm"), "{err}");
+        assert!(matches!(
+            Project::from_json("{\"name\": 1}", Path::new("p.json")),
+            Err(ProjectError::MissingVersion { .. })
+        ));
+    }
+
+    #[test]
+    fn frame_patterns_expand() {
+        assert_eq!(frame_path("a/frame_%06d.png", 12), "a/frame_000012.png");
+        assert_eq!(frame_path("f%d.png", 7), "f7.png");
+    }
+}

@@ -1,0 +1,31 @@
+use clap::Parser;
+
+use voxarm::cli::{self, Cli};
+
+fn main() {
+    let cli = Cli::parse();
+    let code = match cli.command {
+        Some(command) => cli::run(command),
+        None => open_workbench(cli.project),
+    };
+    std::process::exit(code);
+}
+
+#[cfg(feature = "app")]
+fn open_workbench(project: Option<std::path::PathBuf>) -> i32 {
+    match voxarm::app::run(project) {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            1
+        }
+    }
+}
+
+#[cfg(not(feature = "app"))]
+fn open_workbench(_project: Option<std::path::PathBuf>) -> i32 {
+    eprintln!(
+        "error: this voxarm was built without the `app` feature; rebuild with default features or use a subcommand (voxarm --help)"
+    );
+    2
+}

@@ -1,0 +1,3 @@
+//! voxarm's integration tests, one binary with a module per topic (keeps link time down).
+
+mod calib;
