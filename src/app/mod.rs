@@ -1,23 +1,19 @@
 //! The workbench: an eframe window over the engine.
 //!
 //! This first version shows which project is loaded and its cameras' calibration state
-//! (solved live from the stored clicks); the interactive panels build on it.
+//! (solved live from the stored clicks); the interactive panels build on it. With no project
+//! given it opens the built-in demo, rendering it by the studio on first run.
 
 use std::path::{Path, PathBuf};
 
 use crate::engine::calib::{self, CalibReport};
 use crate::engine::project::Project;
 
+mod demo;
 mod overview;
-
-/// The project the workbench opens when none is given: the hand-written example.
-pub fn default_project_path() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/examples/four_cameras/project.json")
-}
 
 /// Opens the workbench window (blocks until it is closed).
 pub fn run(project: Option<PathBuf>) -> anyhow::Result<()> {
-    let path = project.unwrap_or_else(default_project_path);
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_title("voxarm")
@@ -27,7 +23,12 @@ pub fn run(project: Option<PathBuf>) -> anyhow::Result<()> {
     eframe::run_native(
         "voxarm",
         options,
-        Box::new(move |_cc| Ok(Box::new(WorkbenchApp::open(&path)))),
+        Box::new(move |_cc| {
+            Ok(Box::new(match project {
+                Some(path) => WorkbenchApp::open(&path),
+                None => WorkbenchApp::demo(),
+            }))
+        }),
     )
     .map_err(|e| anyhow::anyhow!("cannot open the workbench window: {e}"))
 }
@@ -68,6 +69,8 @@ impl LoadedProject {
 
 pub struct WorkbenchApp {
     pub loaded: Option<LoadedProject>,
+    /// The demo being rendered on first run.
+    pub generating: Option<demo::DemoJob>,
     /// The last error, in words, for the status bar.
     pub status: String,
 }
@@ -78,17 +81,54 @@ impl WorkbenchApp {
             Ok(loaded) => Self {
                 status: format!("opened {}", path.display()),
                 loaded: Some(loaded),
+                generating: None,
             },
             Err(e) => Self {
                 loaded: None,
+                generating: None,
                 status: format!("cannot open {}: {e:#}", path.display()),
             },
+        }
+    }
+
+    /// Opens the built-in demo, rendering it in the background if it is not cached yet.
+    pub fn demo() -> Self {
+        let Some(dir) = demo::demo_dir() else {
+            return Self {
+                loaded: None,
+                generating: None,
+                status: "no cache folder on this system: render a demo with `voxarm studio --out DIR` and open it with --project".into(),
+            };
+        };
+        let path = dir.join("project.json");
+        if path.exists() {
+            return Self::open(&path);
+        }
+        Self {
+            loaded: None,
+            status: format!("rendering the demo into {}", dir.display()),
+            generating: Some(demo::DemoJob::start(dir)),
+        }
+    }
+
+    fn poll_demo(&mut self) {
+        let Some(job) = &mut self.generating else {
+            return;
+        };
+        let Some(result) = job.take_result() else {
+            return;
+        };
+        self.generating = None;
+        match result {
+            Ok(path) => *self = Self::open(&path),
+            Err(e) => self.status = format!("the demo could not be rendered: {e}"),
         }
     }
 }
 
 impl eframe::App for WorkbenchApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.poll_demo();
         egui::Panel::top("top_bar").show(ui, |ui| {
             ui.horizontal(|ui| {
                 ui.heading("voxarm");
@@ -107,9 +147,12 @@ impl eframe::App for WorkbenchApp {
         egui::Panel::bottom("status_bar").show(ui, |ui| {
             ui.label(&self.status);
         });
-        egui::CentralPanel::default().show(ui, |ui| match &self.loaded {
-            Some(loaded) => overview::ui(ui, loaded),
-            None => {
+        egui::CentralPanel::default().show(ui, |ui| {
+            if let Some(job) = &self.generating {
+                job.ui(ui);
+            } else if let Some(loaded) = &self.loaded {
+                overview::ui(ui, loaded);
+            } else {
                 ui.label("Open a project with `voxarm --project PATH/project.json`.");
             }
         });

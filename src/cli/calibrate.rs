@@ -2,7 +2,9 @@
 //! the matrices back into the project (atomically).
 
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+use glam::DVec3;
 
 use anyhow::Context;
 use serde_json::json;
@@ -11,6 +13,7 @@ use super::Outcome;
 use crate::engine::calib::{self, Method};
 use crate::engine::camera::matrix_to_rows;
 use crate::engine::project::Project;
+use crate::engine::studio::truth::Truth;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -47,6 +50,8 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
             "--distortion needs --method refined (only the refined solver models the lens)"
         );
     }
+    // A studio project carries its truth: then report how far each solved centre is from it.
+    let truth = Truth::load(&Project::resolve(&args.project, Path::new("truth.json"))).ok();
     let mut cameras_json = Vec::new();
     let mut text = String::new();
     let mut failures = 0;
@@ -64,7 +69,15 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
                 cam.distortion = r.camera.distortion();
                 let c = r.camera.center_in_world();
                 let loo: Vec<Option<f64>> = r.points.iter().map(|p| p.loo_px).collect();
+                let center_err_cm = truth
+                    .as_ref()
+                    .and_then(|t| t.camera(&cam.name))
+                    .map(|t| (c - DVec3::from(t.center_cm)).length());
+                if let Some(e) = center_err_cm {
+                    let _ = writeln!(text, "{}: centre {e:.2} cm from the truth", cam.name);
+                }
                 cameras_json.push(json!({
+                    "center_err_cm": center_err_cm,
                     "name": cam.name,
                     "points": r.points.len(),
                     "rms_px": r.rms_px,

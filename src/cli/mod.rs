@@ -8,6 +8,7 @@ use std::path::PathBuf;
 use clap::{Parser, Subcommand};
 
 pub mod calibrate;
+pub mod studio;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -27,12 +28,28 @@ pub struct Cli {
 pub enum Command {
     /// Solve every camera's projection matrix from the clicked reference points.
     Calibrate(calibrate::Args),
+    /// Render the synthetic studio: a 4-camera project with exact ground truth.
+    Studio(studio::Args),
+}
+
+/// An on/off switch for flags like `--occlusion on`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum OnOff {
+    On,
+    Off,
+}
+
+impl OnOff {
+    pub fn is_on(self) -> bool {
+        self == OnOff::On
+    }
 }
 
 /// Runs a subcommand; returns the process exit code.
 pub fn run(command: Command) -> i32 {
     match command {
         Command::Calibrate(args) => report(args.json, calibrate::run(&args)),
+        Command::Studio(args) => report(args.json, studio::run(&args)),
     }
 }
 

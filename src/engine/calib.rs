@@ -303,7 +303,9 @@ fn coplanarity(world: &[DVec3]) -> (bool, f64, f64) {
     let min = s.min();
     let thickness = min / n.sqrt();
     let extent = max / n.sqrt();
-    (!(min > NEAR_COPLANAR_REL * max), thickness, extent)
+    // Written so that NaN (a degenerate set) also counts as flat.
+    let thick_enough = min > NEAR_COPLANAR_REL * max;
+    (!thick_enough, thickness, extent)
 }
 
 fn solve(

@@ -137,7 +137,8 @@ impl Camera {
         let det = m.determinant();
         let scale_ref = m.norm().powi(3);
         let m3_norm = m.row(2).norm();
-        if !(det.abs() > SINGULAR_DET_REL * scale_ref) || m3_norm == 0.0 {
+        let invertible = det.abs() > SINGULAR_DET_REL * scale_ref; // false for NaN too
+        if !invertible || m3_norm == 0.0 {
             return Err(CameraError::Singular { name });
         }
         let p = image_from_world * (det.signum() / m3_norm);

@@ -10,10 +10,16 @@
 //! - Camera frame: x right, y down, z forward (depth), so points in front have positive depth.
 //! - Names carry their space and unit: `center_in_world`, `pixel_px`, `length_cm`, `angle_deg`.
 
+pub mod bvh;
 pub mod calib;
 pub mod camera;
+pub mod carve;
 pub mod fsutil;
+pub mod mask;
+pub mod motion;
 pub mod pose;
 pub mod project;
 pub mod rig;
+pub mod studio;
 pub mod target;
+pub mod voxel;

@@ -55,7 +55,7 @@ pub const PAPER_RIG: [RigCamera; 4] = [
 /// behind the person (where the paper had none).
 fn ring_camera(index: usize, extra: usize) -> (String, DVec3) {
     let angle = std::f64::consts::PI + (index as f64) * std::f64::consts::TAU / (extra as f64);
-    let height = if index % 2 == 0 { 40.0 } else { 110.0 };
+    let height = if index.is_multiple_of(2) { 40.0 } else { 110.0 };
     (
         format!("ring_{}", index + 1),
         DVec3::new(360.0 * angle.cos(), 360.0 * angle.sin(), height),

@@ -1,3 +1,5 @@
 //! voxarm's integration tests, one binary with a module per topic (keeps link time down).
 
 mod calib;
+mod carve;
+mod studio;

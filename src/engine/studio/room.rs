@@ -61,12 +61,40 @@ impl Default for Lighting {
 impl Lighting {
     /// Radiance of a diffuse surface with this albedo and outward unit normal.
     pub fn shade(&self, albedo_rgb: [f64; 3], normal_in_world: DVec3) -> DVec3 {
-        let wrapped = |light: &DirectionalLight| {
-            let l = DVec3::from(light.towards_light_in_world).normalize_or_zero();
-            light.intensity * ((normal_in_world.dot(l) + self.wrap) / (1.0 + self.wrap)).max(0.0)
+        self.prepare().shade(albedo_rgb, normal_in_world)
+    }
+
+    /// The same light with unit directions and folded constants, for shading many points.
+    pub fn prepare(&self) -> PreparedLighting {
+        let light = |l: &DirectionalLight| {
+            let dir = DVec3::from(l.towards_light_in_world).normalize_or_zero();
+            (dir, l.intensity * self.gain / (1.0 + self.wrap))
         };
-        let irradiance = self.ambient + wrapped(&self.key) + wrapped(&self.fill);
-        DVec3::from(albedo_rgb) * (irradiance * self.gain)
+        PreparedLighting {
+            ambient: self.ambient * self.gain,
+            key: light(&self.key),
+            fill: light(&self.fill),
+            wrap: self.wrap,
+        }
+    }
+}
+
+/// [`Lighting`] ready to shade: unit light directions, gain and wrap folded in.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PreparedLighting {
+    ambient: f64,
+    key: (DVec3, f64),
+    fill: (DVec3, f64),
+    wrap: f64,
+}
+
+impl PreparedLighting {
+    /// Radiance of a diffuse surface with this albedo and outward unit normal.
+    #[inline]
+    pub fn shade(&self, albedo_rgb: [f64; 3], normal_in_world: DVec3) -> DVec3 {
+        let wrapped =
+            |(dir, scale): (DVec3, f64)| scale * (normal_in_world.dot(dir) + self.wrap).max(0.0);
+        DVec3::from(albedo_rgb) * (self.ambient + wrapped(self.key) + wrapped(self.fill))
     }
 }
 
@@ -193,15 +221,24 @@ mod tests {
     #[test]
     fn rays_from_inside_hit_the_right_wall_with_inward_normals() {
         let room = Room::default();
-        let back = room.first_hit(&ray([350.0, 0.0, 20.0], [-1.0, 0.0, 0.0])).expect("hit");
+        let back = room
+            .first_hit(&ray([350.0, 0.0, 20.0], [-1.0, 0.0, 0.0]))
+            .expect("hit");
         assert_relative_eq!(back.distance_cm, 600.0, epsilon = 1e-9);
         assert_eq!(back.normal_in_world, DVec3::X);
         assert_eq!(back.label, Label::Background);
-        let floor = room.first_hit(&ray([0.0, 0.0, 20.0], [0.0, 0.0, -1.0])).expect("hit");
+        let floor = room
+            .first_hit(&ray([0.0, 0.0, 20.0], [0.0, 0.0, -1.0]))
+            .expect("hit");
         assert_relative_eq!(floor.distance_cm, 120.0, epsilon = 1e-9);
         assert_eq!(floor.normal_in_world, DVec3::Z);
-        assert!(floor.albedo_rgb[2] < back.albedo_rgb[2], "floor is duller than the walls");
-        let side = room.first_hit(&ray([0.0, 0.0, 0.0], [0.0, 1.0, 1e-3])).expect("hit");
+        assert!(
+            floor.albedo_rgb[2] < back.albedo_rgb[2],
+            "floor is duller than the walls"
+        );
+        let side = room
+            .first_hit(&ray([0.0, 0.0, 0.0], [0.0, 1.0, 1e-3]))
+            .expect("hit");
         assert_eq!(side.normal_in_world, -DVec3::Y);
     }
 
@@ -213,7 +250,9 @@ mod tests {
         let mut previous: Option<f64> = None;
         for k in 0..700 {
             let y = -349.0 + f64::from(k);
-            let hit = room.first_hit(&ray([0.0, y, 30.0], [-1.0, 0.0, 0.0])).expect("hit");
+            let hit = room
+                .first_hit(&ray([0.0, y, 30.0], [-1.0, 0.0, 0.0]))
+                .expect("hit");
             let blue = hit.albedo_rgb[2];
             min_b = min_b.min(blue);
             max_b = max_b.max(blue);
@@ -226,7 +265,10 @@ mod tests {
         let base = room.wall_albedo_rgb[2];
         assert!(min_b >= base * (1.0 - room.brightness_variation) - 1e-12);
         assert!(max_b <= base * (1.0 + room.brightness_variation) + 1e-12);
-        assert!(max_b - min_b > base * room.brightness_variation, "variation is visible");
+        assert!(
+            max_b - min_b > base * room.brightness_variation,
+            "variation is visible"
+        );
     }
 
     #[test]
@@ -238,8 +280,15 @@ mod tests {
         let back = lighting.shade(albedo, -key);
         assert!(lit.x > back.x);
         assert!(back.x >= lighting.ambient * 0.5 - 1e-12);
-        let brighter = Lighting { gain: 1.5, ..lighting }.shade(albedo, key);
+        let brighter = Lighting {
+            gain: 1.5,
+            ..lighting
+        }
+        .shade(albedo, key);
         assert_relative_eq!(brighter.x, 1.5 * lit.x, epsilon = 1e-12);
-        assert!(lighting.shade([1.0; 3], key).x <= 1.0, "white facing the key does not clip");
+        assert!(
+            lighting.shade([1.0; 3], key).x <= 1.0,
+            "white facing the key does not clip"
+        );
     }
 }

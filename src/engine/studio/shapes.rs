@@ -11,16 +11,16 @@ use serde::{Deserialize, Serialize};
 
 use crate::engine::camera::Ray;
 
+mod solve;
+
+use solve::{RoundCone, first_positive, quadratic_roots, slab_hit, sphere_roots};
+
 /// Hits closer than this to the ray origin are ignored, so a ray started on a surface does
 /// not hit that surface again through rounding (far below any scene detail, 0.7 cm rods).
 pub const MIN_HIT_DISTANCE_CM: f64 = 1e-7;
 
 /// Primitive id of the room (walls, floor, ceiling); objects use ids above it.
 pub const ROOM_ID: u32 = 0;
-
-/// Relative tolerance under which a round cone's end spheres count as nested (then the
-/// shape is just the larger sphere; the tangent cone would be degenerate).
-const NESTED_SPHERES_REL: f64 = 1e-9;
 
 /// What a surface is, for truth masks and label buffers.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -53,7 +53,8 @@ impl Label {
     }
 }
 
-/// Diffuse reflectance (linear RGB in [0, 1]) and what the surface is.
+/// Diffuse reflectance (RGB in [0, 1]; under unit irradiance 1.0 is level 255) and what the
+/// surface is.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Material {
     pub albedo_rgb: [f64; 3],
@@ -95,6 +96,10 @@ impl Aabb {
             )
         })
     }
+
+    pub fn contains(&self, p: DVec3) -> bool {
+        p.cmpge(self.min_cm).all() && p.cmple(self.max_cm).all()
+    }
 }
 
 /// The geometry with everything a ray test needs precomputed.
@@ -109,16 +114,8 @@ enum Shape {
         center: DVec3,
         local_from_world: DMat3,
     },
-    /// Convex hull of the spheres (a, ra) and (b, rb), `ra >= rb` not required.
-    RoundCone {
-        a: DVec3,
-        axis: DVec3,
-        length: f64,
-        ra: f64,
-        rb: f64,
-        sin_phi: f64,
-        cos_phi: f64,
-    },
+    /// Convex hull of two spheres.
+    RoundCone(RoundCone),
     Cuboid {
         center: DVec3,
         world_from_local: DMat3,
@@ -179,32 +176,27 @@ impl Primitive {
     }
 
     /// The convex hull of the spheres (a, ra) and (b, rb): a tapered capsule.
-    pub fn round_cone(id: u32, material: Material, a: DVec3, ra_cm: f64, b: DVec3, rb_cm: f64) -> Self {
+    pub fn round_cone(
+        id: u32,
+        material: Material,
+        a: DVec3,
+        ra_cm: f64,
+        b: DVec3,
+        rb_cm: f64,
+    ) -> Self {
         let (ra, rb) = (ra_cm.abs(), rb_cm.abs());
         let aabb = Aabb {
             min_cm: (a - DVec3::splat(ra)).min(b - DVec3::splat(rb)),
             max_cm: (a + DVec3::splat(ra)).max(b + DVec3::splat(rb)),
         };
-        let length = (b - a).length();
-        let nested = length <= (ra - rb).abs() + NESTED_SPHERES_REL * ra.max(rb).max(1.0);
-        let axis = (b - a).try_normalize();
-        let Some(axis) = axis.filter(|_| !nested) else {
+        let Some(cone) = RoundCone::new(a, ra, b, rb) else {
+            // One end sphere holds the other: the hull is the larger sphere.
             let (center, radius) = if ra >= rb { (a, ra) } else { (b, rb) };
             let shape = Shape::Sphere { center, radius };
             return Self::with_bounds(id, material, shape, center, radius, aabb);
         };
-        let sin_phi = (ra - rb) / length;
-        let cos_phi = (1.0 - sin_phi * sin_phi).max(0.0).sqrt();
-        let shape = Shape::RoundCone {
-            a,
-            axis,
-            length,
-            ra,
-            rb,
-            sin_phi,
-            cos_phi,
-        };
-        let bound_radius = length / 2.0 + ra.max(rb);
+        let bound_radius = (b - a).length() / 2.0 + ra.max(rb);
+        let shape = Shape::RoundCone(cone);
         Self::with_bounds(id, material, shape, (a + b) / 2.0, bound_radius, aabb)
     }
 
@@ -263,6 +255,16 @@ impl Primitive {
         self.aabb
     }
 
+    /// Spheres that together contain the primitive, tighter than one bounding sphere for
+    /// long round cones (split into pieces about as long as they are thick). Calls `f` with
+    /// (centre, radius) for each.
+    pub fn for_each_bounding_sphere(&self, mut f: impl FnMut(DVec3, f64)) {
+        match &self.shape {
+            Shape::RoundCone(cone) => cone.for_each_bounding_sphere(&mut f),
+            _ => f(self.bound_center, self.bound_radius),
+        }
+    }
+
     /// Could this primitive be hit closer than `max_distance_cm`? A cheap bounding-sphere test.
     #[inline]
     pub fn may_hit(&self, ray: &Ray, max_distance_cm: f64) -> bool {
@@ -297,26 +299,7 @@ impl Primitive {
                 let normal = local_from_world.transpose() * (lo + ld * t);
                 Some((t, normal.normalize_or_zero()))
             }
-            Shape::RoundCone {
-                a,
-                axis,
-                length,
-                ra,
-                rb,
-                sin_phi,
-                cos_phi,
-            } => {
-                let cone = RoundConeRef {
-                    a,
-                    axis,
-                    length,
-                    ra,
-                    rb,
-                    sin_phi,
-                    cos_phi,
-                };
-                cone.intersect(o, d)
-            }
+            Shape::RoundCone(cone) => cone.intersect(o, d),
             Shape::Cuboid {
                 center,
                 world_from_local,
@@ -333,128 +316,30 @@ impl Primitive {
     }
 }
 
-/// Borrowed view of a round cone's precomputed values.
-struct RoundConeRef {
-    a: DVec3,
-    axis: DVec3,
-    length: f64,
-    ra: f64,
-    rb: f64,
-    sin_phi: f64,
-    cos_phi: f64,
-}
-
-impl RoundConeRef {
-    /// Nearest valid crossing of the three surface patches: the cap of sphere a, the cap of
-    /// sphere b and the tangent cone band between them. In an axial half-plane (s along the
-    /// axis from a, rho from the axis) the tangent line is `s sin(phi) + rho cos(phi) = ra`
-    /// with `sin(phi) = (ra - rb) / length`; it touches sphere a at `s = ra sin(phi)` and
-    /// sphere b at `s = length + rb sin(phi)`.
-    fn intersect(&self, o: DVec3, d: DVec3) -> Option<(f64, DVec3)> {
-        let (sin, cos) = (self.sin_phi, self.cos_phi);
-        let s_band_a = self.ra * sin;
-        let s_band_b = self.length + self.rb * sin;
-        let w0 = o - self.a;
-        let s0 = w0.dot(self.axis);
-        let k = d.dot(self.axis);
-        let mut best: Option<(f64, DVec3)> = None;
-        let mut consider = |t: f64, normal: DVec3| {
-            if t > MIN_HIT_DISTANCE_CM && best.is_none_or(|(bt, _)| t < bt) {
-                best = Some((t, normal));
-            }
-        };
-        // Cone band: cos^2 (|w|^2 - s^2) = (ra - s sin)^2 with w = w0 + t d, s = s0 + t k.
-        let q = self.ra - sin * s0;
-        let qa = cos * cos - k * k;
-        let half_b = cos * cos * (w0.dot(d) - s0 * k) + sin * k * q;
-        let c = cos * cos * (w0.length_squared() - s0 * s0) - q * q;
-        if let Some(roots) = quadratic_roots(qa, half_b, c) {
-            for t in roots {
-                let s = s0 + t * k;
-                if (s_band_a..=s_band_b).contains(&s) {
-                    let radial = (w0 + d * t - self.axis * s).normalize_or_zero();
-                    consider(t, (radial * cos + self.axis * sin).normalize_or_zero());
-                }
-            }
-        }
-        for (center, radius, is_a) in [(self.a, self.ra, true), (self.a + self.axis * self.length, self.rb, false)] {
-            let Some(roots) = sphere_roots(o - center, d, radius) else {
-                continue;
-            };
-            for t in roots {
-                let s = (o + d * t - self.a).dot(self.axis);
-                let on_cap = if is_a { s <= s_band_a } else { s >= s_band_b };
-                if on_cap {
-                    consider(t, ((o + d * t - center) / radius).normalize_or_zero());
-                }
-            }
-        }
-        best
-    }
-}
-
-/// Roots of `|oc + t d|^2 = r^2` for a unit `d`, ascending.
-fn sphere_roots(oc: DVec3, d: DVec3, radius: f64) -> Option<[f64; 2]> {
-    quadratic_roots(1.0, oc.dot(d), oc.length_squared() - radius * radius)
-}
-
-/// Real roots of `a t^2 + 2 half_b t + c = 0`, ascending; a tiny `a` falls back to the
-/// linear equation (a ray parallel to a cone's side line).
-fn quadratic_roots(a: f64, half_b: f64, c: f64) -> Option<[f64; 2]> {
-    const LINEAR_A: f64 = 1e-14;
-    if a.abs() < LINEAR_A {
-        if half_b == 0.0 {
-            return None;
-        }
-        let t = -c / (2.0 * half_b);
-        return Some([t, t]);
-    }
-    let disc = half_b * half_b - a * c;
-    if disc < 0.0 {
-        return None;
-    }
-    // The numerically stable form: q = -(half_b + sign(half_b) sqrt(disc)).
-    let q = -(half_b + half_b.signum() * disc.sqrt());
-    let (t1, t2) = if q == 0.0 { (0.0, 0.0) } else { (q / a, c / q) };
-    Some(if t1 <= t2 { [t1, t2] } else { [t2, t1] })
-}
-
-fn first_positive(roots: [f64; 2]) -> Option<f64> {
-    roots.into_iter().find(|&t| t > MIN_HIT_DISTANCE_CM)
-}
-
-/// Slab test against the box `[lo, hi]` in its own frame: (t, axis, normal sign).
-fn slab_hit(o: DVec3, d: DVec3, lo: DVec3, hi: DVec3) -> Option<(f64, usize, f64)> {
-    let (mut t_near, mut near_axis, mut near_sign) = (f64::NEG_INFINITY, 0, 0.0);
-    let (mut t_far, mut far_axis, mut far_sign) = (f64::INFINITY, 0, 0.0);
-    for i in 0..3 {
-        if d[i] == 0.0 {
-            if o[i] < lo[i] || o[i] > hi[i] {
-                return None;
-            }
+/// The nearest hit among `objects` closer than `max_distance_cm` (bounding spheres first).
+pub fn nearest_hit<'a>(
+    objects: impl IntoIterator<Item = &'a Primitive>,
+    ray: &Ray,
+    max_distance_cm: f64,
+) -> Option<Hit> {
+    let mut best: Option<Hit> = None;
+    let mut limit = max_distance_cm;
+    for p in objects {
+        if !p.may_hit(ray, limit) {
             continue;
         }
-        let (t0, t1) = ((lo[i] - o[i]) / d[i], (hi[i] - o[i]) / d[i]);
-        // Entering through the face the ray looks at: its normal points against d.
-        let (t_in, t_out) = if t0 < t1 { (t0, t1) } else { (t1, t0) };
-        let sign = -d[i].signum();
-        if t_in > t_near {
-            (t_near, near_axis, near_sign) = (t_in, i, sign);
+        if let Some((t, normal)) = p.intersect(ray).filter(|&(t, _)| t < limit) {
+            limit = t;
+            best = Some(Hit {
+                distance_cm: t,
+                primitive_id: p.id,
+                label: p.material.label,
+                normal_in_world: normal,
+                albedo_rgb: p.material.albedo_rgb,
+            });
         }
-        if t_out < t_far {
-            (t_far, far_axis, far_sign) = (t_out, i, -sign);
-        }
     }
-    if t_near > t_far {
-        return None;
-    }
-    if t_near > MIN_HIT_DISTANCE_CM {
-        Some((t_near, near_axis, near_sign))
-    } else if t_far > MIN_HIT_DISTANCE_CM && t_far.is_finite() {
-        Some((t_far, far_axis, far_sign))
-    } else {
-        None
-    }
+    best
 }
 
 #[cfg(test)]
@@ -462,16 +347,16 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
 
-    const M: Material = Material::new([0.5, 0.5, 0.5], Label::Skin);
+    pub(super) const M: Material = Material::new([0.5, 0.5, 0.5], Label::Skin);
 
-    fn ray(o: [f64; 3], d: [f64; 3]) -> Ray {
+    pub(super) fn ray(o: [f64; 3], d: [f64; 3]) -> Ray {
         Ray {
             origin_in_world: DVec3::from(o),
             dir_in_world: DVec3::from(d).normalize_or_zero(),
         }
     }
 
-    fn assert_hit(hit: Option<(f64, DVec3)>, t: f64, n: [f64; 3]) {
+    pub(super) fn assert_hit(hit: Option<(f64, DVec3)>, t: f64, n: [f64; 3]) {
         let (got_t, got_n) = hit.expect("expected a hit");
         assert_relative_eq!(got_t, t, epsilon = 1e-9);
         let n = DVec3::from(n).normalize_or_zero();
@@ -481,10 +366,21 @@ mod tests {
     #[test]
     fn sphere_front_miss_and_inside() {
         let s = Primitive::sphere(1, M, DVec3::new(10.0, 0.0, 0.0), 2.0);
-        assert_hit(s.intersect(&ray([0.0; 3], [1.0, 0.0, 0.0])), 8.0, [-1.0, 0.0, 0.0]);
-        assert!(s.intersect(&ray([0.0, 2.1, 0.0], [1.0, 0.0, 0.0])).is_none());
+        assert_hit(
+            s.intersect(&ray([0.0; 3], [1.0, 0.0, 0.0])),
+            8.0,
+            [-1.0, 0.0, 0.0],
+        );
+        assert!(
+            s.intersect(&ray([0.0, 2.1, 0.0], [1.0, 0.0, 0.0]))
+                .is_none()
+        );
         assert!(s.intersect(&ray([0.0; 3], [-1.0, 0.0, 0.0])).is_none());
-        assert_hit(s.intersect(&ray([10.0, 0.0, 0.0], [0.0, 0.0, 1.0])), 2.0, [0.0, 0.0, 1.0]);
+        assert_hit(
+            s.intersect(&ray([10.0, 0.0, 0.0], [0.0, 0.0, 1.0])),
+            2.0,
+            [0.0, 0.0, 1.0],
+        );
     }
 
     #[test]
@@ -497,9 +393,21 @@ mod tests {
             DMat3::from_rotation_z(std::f64::consts::FRAC_PI_2),
             DVec3::new(1.0, 2.0, 3.0),
         );
-        assert_hit(e.intersect(&ray([10.0, 0.0, 0.0], [-1.0, 0.0, 0.0])), 8.0, [1.0, 0.0, 0.0]);
-        assert_hit(e.intersect(&ray([0.0, -10.0, 0.0], [0.0, 1.0, 0.0])), 9.0, [0.0, -1.0, 0.0]);
-        assert_hit(e.intersect(&ray([0.0, 0.0, 0.0], [0.0, 0.0, 1.0])), 3.0, [0.0, 0.0, 1.0]);
+        assert_hit(
+            e.intersect(&ray([10.0, 0.0, 0.0], [-1.0, 0.0, 0.0])),
+            8.0,
+            [1.0, 0.0, 0.0],
+        );
+        assert_hit(
+            e.intersect(&ray([0.0, -10.0, 0.0], [0.0, 1.0, 0.0])),
+            9.0,
+            [0.0, -1.0, 0.0],
+        );
+        assert_hit(
+            e.intersect(&ray([0.0, 0.0, 0.0], [0.0, 0.0, 1.0])),
+            3.0,
+            [0.0, 0.0, 1.0],
+        );
         // Off-axis: x^2/4 + z^2/9 = 1 at x = 1 gives z = sqrt(27/4); normal ~ (x/4, 0, z/9).
         let z = (27.0f64 / 4.0).sqrt();
         assert_hit(
@@ -507,50 +415,33 @@ mod tests {
             10.0 - z,
             [0.25, 0.0, z / 9.0],
         );
-        assert!(e.intersect(&ray([2.01, 0.0, 10.0], [0.0, 0.0, -1.0])).is_none());
+        assert!(
+            e.intersect(&ray([2.01, 0.0, 10.0], [0.0, 0.0, -1.0]))
+                .is_none()
+        );
         let aabb = e.aabb();
         assert!((aabb.max_cm - DVec3::new(2.0, 1.0, 3.0)).length() < 1e-12);
-    }
-
-    /// A round cone from (0,0,0) r 2 to (10,0,0) r 1: sin(phi) = 0.1.
-    fn cone() -> Primitive {
-        Primitive::round_cone(1, M, DVec3::ZERO, 2.0, DVec3::new(10.0, 0.0, 0.0), 1.0)
-    }
-
-    #[test]
-    fn round_cone_side_hit_lies_on_the_tangent_line() {
-        let c = cone();
-        // Straight down at s = 5: the side line s sin + rho cos = 2 gives rho = 1.5 / cos.
-        let (sin, cos) = (0.1f64, (1.0f64 - 0.01).sqrt());
-        let rho = (2.0 - 5.0 * sin) / cos;
-        assert_hit(c.intersect(&ray([5.0, 0.0, 10.0], [0.0, 0.0, -1.0])), 10.0 - rho, [sin, 0.0, cos]);
-        // From the side in Y, mirrored.
-        assert_hit(c.intersect(&ray([5.0, -10.0, 0.0], [0.0, 1.0, 0.0])), 10.0 - rho, [sin, -cos, 0.0]);
-        assert!(c.intersect(&ray([5.0, 0.0, 10.0], [0.0, 1.0, 0.0])).is_none());
-    }
-
-    #[test]
-    fn round_cone_caps_are_the_end_spheres() {
-        let c = cone();
-        assert_hit(c.intersect(&ray([-10.0, 0.0, 0.0], [1.0, 0.0, 0.0])), 8.0, [-1.0, 0.0, 0.0]);
-        assert_hit(c.intersect(&ray([20.0, 0.0, 0.0], [-1.0, 0.0, 0.0])), 9.0, [1.0, 0.0, 0.0]);
-        // Straight down over the centre of sphere a: s = 0 < ra sin = 0.2, so the cap.
-        assert_hit(c.intersect(&ray([0.0, 0.0, 10.0], [0.0, 0.0, -1.0])), 8.0, [0.0, 0.0, 1.0]);
-        // Beyond sphere b's tip: a miss.
-        assert!(c.intersect(&ray([11.01, 0.0, 10.0], [0.0, 0.0, -1.0])).is_none());
-        // From inside (on the axis), the exit through the cone band.
-        let (sin, cos) = (0.1f64, (1.0f64 - 0.01).sqrt());
-        let rho = (2.0 - 5.0 * sin) / cos;
-        assert_hit(c.intersect(&ray([5.0, 0.0, 0.0], [0.0, 0.0, 1.0])), rho, [sin, 0.0, cos]);
     }
 
     #[test]
     fn capsule_and_nested_spheres() {
         let c = Primitive::capsule(1, M, DVec3::ZERO, DVec3::new(0.0, 0.0, 10.0), 1.0);
-        assert_hit(c.intersect(&ray([5.0, 0.0, 4.0], [-1.0, 0.0, 0.0])), 4.0, [1.0, 0.0, 0.0]);
-        assert_hit(c.intersect(&ray([0.0, 0.0, 20.0], [0.0, 0.0, -1.0])), 9.0, [0.0, 0.0, 1.0]);
+        assert_hit(
+            c.intersect(&ray([5.0, 0.0, 4.0], [-1.0, 0.0, 0.0])),
+            4.0,
+            [1.0, 0.0, 0.0],
+        );
+        assert_hit(
+            c.intersect(&ray([0.0, 0.0, 20.0], [0.0, 0.0, -1.0])),
+            9.0,
+            [0.0, 0.0, 1.0],
+        );
         let nested = Primitive::round_cone(1, M, DVec3::ZERO, 3.0, DVec3::X, 1.0);
-        assert_hit(nested.intersect(&ray([0.0, 10.0, 0.0], [0.0, -1.0, 0.0])), 7.0, [0.0, 1.0, 0.0]);
+        assert_hit(
+            nested.intersect(&ray([0.0, 10.0, 0.0], [0.0, -1.0, 0.0])),
+            7.0,
+            [0.0, 1.0, 0.0],
+        );
     }
 
     #[test]
@@ -564,23 +455,53 @@ mod tests {
         );
         // Along X the turned square shows its corner at 10 - sqrt 2; on the face next to it
         // (at y = 0.1) the normal is the face normal (-1, -1, 0)/sqrt 2 or (-1, 1, 0)/sqrt 2.
-        let (t, n) = b.intersect(&ray([0.0, 0.1, 0.0], [1.0, 0.0, 0.0])).expect("hit");
+        let (t, n) = b
+            .intersect(&ray([0.0, 0.1, 0.0], [1.0, 0.0, 0.0]))
+            .expect("hit");
         assert_relative_eq!(t, 10.0 - 2f64.sqrt() + 0.1, epsilon = 1e-9);
         assert!((n - DVec3::new(-1.0, 1.0, 0.0).normalize_or_zero()).length() < 1e-9);
-        assert_hit(b.intersect(&ray([10.0, 0.0, 0.0], [0.0, 0.0, 1.0])), 2.0, [0.0, 0.0, 1.0]);
-        assert!(b.intersect(&ray([0.0, 0.0, 2.5], [1.0, 0.0, 0.0])).is_none());
+        assert_hit(
+            b.intersect(&ray([10.0, 0.0, 0.0], [0.0, 0.0, 1.0])),
+            2.0,
+            [0.0, 0.0, 1.0],
+        );
+        assert!(
+            b.intersect(&ray([0.0, 0.0, 2.5], [1.0, 0.0, 0.0]))
+                .is_none()
+        );
         let axis_box = Primitive::cuboid(1, M, DVec3::ZERO, DMat3::IDENTITY, DVec3::ONE);
-        assert_hit(axis_box.intersect(&ray([0.5, 0.5, 5.0], [0.0, 0.0, -1.0])), 4.0, [0.0, 0.0, 1.0]);
+        assert_hit(
+            axis_box.intersect(&ray([0.5, 0.5, 5.0], [0.0, 0.0, -1.0])),
+            4.0,
+            [0.0, 0.0, 1.0],
+        );
     }
 
     #[test]
     fn bounding_sphere_test_is_conservative() {
-        let c = cone();
-        for (o, d) in [([5.0, 0.0, 10.0], [0.0, 0.0, -1.0]), ([-10.0, 0.0, 0.0], [1.0, 0.0, 0.0])] {
+        let c = Primitive::round_cone(1, M, DVec3::ZERO, 2.0, DVec3::new(10.0, 0.0, 0.0), 1.0);
+        for (o, d) in [
+            ([5.0, 0.0, 10.0], [0.0, 0.0, -1.0]),
+            ([-10.0, 0.0, 0.0], [1.0, 0.0, 0.0]),
+        ] {
             let r = ray(o, d);
             let (t, _) = c.intersect(&r).expect("hit");
             assert!(c.may_hit(&r, t + 1e-6));
         }
         assert!(!c.may_hit(&ray([5.0, 0.0, 10.0], [0.0, 0.0, 1.0]), f64::INFINITY));
+        // The piecewise spheres cover the hull: sample surface points of the round cone.
+        let mut spheres = Vec::new();
+        c.for_each_bounding_sphere(|center, r| spheres.push((center, r)));
+        assert!(spheres.len() > 1);
+        for k in 0..=40 {
+            let x = -2.0 + 13.0 * f64::from(k) / 40.0;
+            if let Some((t, _)) = c.intersect(&ray([x, 0.0, 10.0], [0.0, 0.0, -1.0])) {
+                let p = DVec3::new(x, 0.0, 10.0 - t);
+                assert!(
+                    spheres.iter().any(|&(s, r)| (p - s).length() <= r + 1e-9),
+                    "{p}"
+                );
+            }
+        }
     }
 }

@@ -1,0 +1,133 @@
+//! Writing a studio run to disk: PNGs, `project.json`, `target.json`, `truth.json`.
+//!
+//! The project file is written last (atomically), so a folder with a `project.json` holds a
+//! complete run.
+
+use std::fs;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use image::ImageEncoder;
+use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+
+use super::disturb::Schedule;
+use super::scene::PersonShape;
+use super::truth::{self, Truth, TruthCamera, TruthFrame};
+use super::{StudioConfig, StudioError};
+use crate::engine::calib::Correspondence;
+use crate::engine::camera::Camera;
+use crate::engine::fsutil;
+use crate::engine::motion::MotionClip;
+use crate::engine::pose::PARAM_NAMES;
+use crate::engine::project::{CameraImages, Project, ProjectCamera};
+
+fn write_err(path: &Path, e: impl std::fmt::Display) -> StudioError {
+    StudioError::Write {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+pub fn image_rel(camera: &Camera, name: &str) -> PathBuf {
+    PathBuf::from("images")
+        .join(&camera.name)
+        .join(format!("{name}.png"))
+}
+
+pub fn frame_pattern(camera: &Camera) -> String {
+    format!("images/{}/frame_%06d.png", camera.name)
+}
+
+pub fn frame_rel(camera: &Camera, frame: usize) -> PathBuf {
+    image_rel(camera, &format!("frame_{frame:06}"))
+}
+
+pub fn prepare_dirs(out_dir: &Path, cameras: &[Camera]) -> Result<(), StudioError> {
+    for cam in cameras {
+        let dir = out_dir.join("images").join(&cam.name);
+        fs::create_dir_all(&dir).map_err(|e| write_err(&dir, e))?;
+    }
+    Ok(())
+}
+
+/// 8-bit RGB PNG with fast compression (sensor noise does not compress anyway).
+pub fn png(path: &Path, rgb: &image::RgbImage) -> Result<(), StudioError> {
+    let file = fs::File::create(path).map_err(|e| write_err(path, e))?;
+    let encoder =
+        PngEncoder::new_with_quality(BufWriter::new(file), CompressionType::Fast, FilterType::Sub);
+    encoder
+        .write_image(
+            rgb.as_raw(),
+            rgb.width(),
+            rgb.height(),
+            image::ExtendedColorType::Rgb8,
+        )
+        .map_err(|e| write_err(path, e))
+}
+
+pub fn project(
+    out_dir: &Path,
+    config: &StudioConfig,
+    cameras: &[Camera],
+    clicks: Vec<Vec<Correspondence>>,
+    frames: usize,
+) -> Result<(), StudioError> {
+    let target_path = out_dir.join("target.json");
+    fsutil::write_atomic(&target_path, super::target_json().as_bytes())
+        .map_err(|e| write_err(&target_path, e))?;
+    let cams = cameras
+        .iter()
+        .zip(clicks)
+        .map(|(cam, correspondences)| ProjectCamera {
+            name: cam.name.clone(),
+            image_size_px: cam.image_size_px,
+            image_from_world: None,
+            distortion: Default::default(),
+            correspondences,
+            images: CameraImages {
+                background: Some(image_rel(cam, "background")),
+                calibration: Some(image_rel(cam, "calibration")),
+                frames: Some(frame_pattern(cam)),
+            },
+        })
+        .collect();
+    let mut project = Project::new("studio demo", cams);
+    project.target = Some(PathBuf::from("target.json"));
+    project.fps = Some(config.fps);
+    project.frame_count = frames;
+    let path = out_dir.join("project.json");
+    project.save(&path).map_err(|e| write_err(&path, e))
+}
+
+pub fn truth(
+    out_dir: &Path,
+    cameras: &[Camera],
+    clip: &MotionClip,
+    shape: &PersonShape,
+    schedule: &Schedule,
+    disturbances: Vec<serde_json::Value>,
+) -> Result<(), StudioError> {
+    let frames = clip
+        .frames
+        .iter()
+        .enumerate()
+        .map(|(index, f)| TruthFrame {
+            index,
+            params_deg: f.params_deg,
+            placement: f.placement,
+            gesture: f.gesture.clone(),
+            joints_cm: truth::joints_cm(&shape.skeleton, &f.placement, &f.params_deg),
+            disturbed: schedule.touches(index),
+        })
+        .collect();
+    let truth = Truth {
+        cameras: cameras.iter().map(TruthCamera::from_camera).collect(),
+        fps: clip.fps,
+        params: PARAM_NAMES.iter().map(|s| (*s).to_string()).collect(),
+        disturbances,
+        frames,
+    };
+    let path = out_dir.join("truth.json");
+    let text = serde_json::to_string_pretty(&truth).map_err(|e| write_err(&path, e))?;
+    fsutil::write_atomic(&path, text.as_bytes()).map_err(|e| write_err(&path, e))
+}
