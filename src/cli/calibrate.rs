@@ -14,6 +14,7 @@ use crate::engine::calib::{self, Method};
 use crate::engine::camera::matrix_to_rows;
 use crate::engine::project::Project;
 use crate::engine::studio::truth::Truth;
+use crate::engine::voxel::Grid;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -69,15 +70,34 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
                 cam.distortion = r.camera.distortion();
                 let c = r.camera.center_in_world();
                 let loo: Vec<Option<f64>> = r.points.iter().map(|p| p.loo_px).collect();
-                let center_err_cm = truth
+                let truth_camera = truth
                     .as_ref()
                     .and_then(|t| t.camera(&cam.name))
-                    .map(|t| (c - DVec3::from(t.center_cm)).length());
-                if let Some(e) = center_err_cm {
-                    let _ = writeln!(text, "{}: centre {e:.2} cm from the truth", cam.name);
+                    .and_then(|t| t.camera().ok());
+                let center_err_cm = truth_camera
+                    .as_ref()
+                    .map(|t| (c - t.center_in_world()).length());
+                // The working volume: the default voxel grid's box.
+                let grid = Grid::default();
+                let volume_err = truth_camera.as_ref().and_then(|t| {
+                    calib::volume_error_px(
+                        &r.camera,
+                        t,
+                        DVec3::from(grid.origin_cm),
+                        grid.max_cm(),
+                        VOLUME_LATTICE_STEPS,
+                    )
+                });
+                write_text(&mut text, &cam.name, &r);
+                if let (Some(e), Some((mean, max))) = (center_err_cm, volume_err) {
+                    let _ = writeln!(
+                        text,
+                        "  against the truth: centre {e:.2} cm off; the working volume projects {mean:.2} px off on average, {max:.2} px at most"
+                    );
                 }
                 cameras_json.push(json!({
                     "center_err_cm": center_err_cm,
+                    "volume_err_px": volume_err.map(|(mean, max)| json!({"mean": mean, "max": max})),
                     "name": cam.name,
                     "points": r.points.len(),
                     "rms_px": r.rms_px,
@@ -87,7 +107,6 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
                     "center_sigma_cm": r.center_sigma_cm,
                     "loo_px": loo,
                 }));
-                write_text(&mut text, &cam.name, &r);
             }
             Err(e) => {
                 failures += 1;
@@ -117,6 +136,9 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         exit_code: i32::from(failures > 0) * 2,
     })
 }
+
+/// Points per axis of the lattice on which solved and true cameras are compared.
+const VOLUME_LATTICE_STEPS: usize = 9;
 
 /// Points whose leave-one-out residual is this many times the RMS are flagged as suspects.
 const SUSPECT_LOO_FACTOR: f64 = 3.0;

@@ -7,7 +7,10 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 
+pub mod bench;
 pub mod calibrate;
+pub mod carve;
+pub mod import;
 pub mod studio;
 
 #[derive(Debug, Parser)]
@@ -28,6 +31,10 @@ pub struct Cli {
 pub enum Command {
     /// Solve every camera's projection matrix from the clicked reference points.
     Calibrate(calibrate::Args),
+    /// Silhouettes and visual hull of one frame (coverage, blame, PLY export).
+    Carve(carve::Args),
+    /// Time each stage over many frames (medians).
+    Bench(bench::Args),
     /// Render the synthetic studio: a 4-camera project with exact ground truth.
     Studio(studio::Args),
 }
@@ -50,6 +57,8 @@ pub fn run(command: Command) -> i32 {
     match command {
         Command::Calibrate(args) => report(args.json, calibrate::run(&args)),
         Command::Studio(args) => report(args.json, studio::run(&args)),
+        Command::Carve(args) => report(args.json, carve::run(&args)),
+        Command::Bench(args) => report(args.json, bench::run(&args)),
     }
 }
 

@@ -477,3 +477,37 @@ fn similarity_3d(points: &[DVec3]) -> Matrix4<f64> {
         1.0,
     )
 }
+
+/// How far apart two cameras put points of a working volume, in pixels: (mean, max) over a
+/// `steps^3` lattice of the box `lo..hi`, counting the points `reference` sees in its image.
+/// This, not the centre error, is what carving needs: a camera whose centre slid along its
+/// viewing direction (with a matching focal length) still projects the volume correctly.
+pub fn volume_error_px(
+    solved: &Camera,
+    reference: &Camera,
+    lo: DVec3,
+    hi: DVec3,
+    steps: usize,
+) -> Option<(f64, f64)> {
+    let steps = steps.max(2);
+    let (mut sum, mut max, mut n) = (0.0, 0.0f64, 0usize);
+    for i in 0..steps {
+        for j in 0..steps {
+            for k in 0..steps {
+                let t = DVec3::new(i as f64, j as f64, k as f64) / (steps - 1) as f64;
+                let p = lo + (hi - lo) * t;
+                let Some(want) = reference.project(p).filter(|px| reference.in_image(*px)) else {
+                    continue;
+                };
+                let Some(got) = solved.project(p) else {
+                    continue;
+                };
+                let e = (got - want).length();
+                sum += e;
+                max = max.max(e);
+                n += 1;
+            }
+        }
+    }
+    (n > 0).then(|| (sum / n as f64, max))
+}

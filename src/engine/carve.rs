@@ -41,9 +41,22 @@ pub enum OutsidePolicy {
     Reject,
 }
 
+/// Which volume the arm model is matched against.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ArmVolume {
+    /// The paper: carve with the silhouette mode's masks (skin AND foreground by default).
+    Silhouette,
+    /// Carve the whole person from the foreground masks and label skin voxels (keeps an arm
+    /// that the torso hides from one camera).
+    #[default]
+    OcclusionAware,
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CarveConfig {
+    pub volume: ArmVolume,
     pub outside: OutsidePolicy,
     /// A voxel survives up to this many rejecting cameras (0 = the paper's intersection).
     pub max_rejections: usize,
@@ -56,6 +69,7 @@ impl Default for CarveConfig {
     /// that still triangulate (one view alone cannot tell skin in front from skin behind).
     fn default() -> Self {
         Self {
+            volume: ArmVolume::OcclusionAware,
             outside: OutsidePolicy::Ignore,
             max_rejections: 0,
             min_skin_views: 2,

@@ -31,8 +31,14 @@ use serde::{Deserialize, Serialize};
 
 use super::calib::{CalibConfig, Correspondence};
 use super::camera::{Camera, CameraError, RadialDistortion, matrix_from_rows};
+use super::carve::CarveConfig;
+use super::fit::FitConfig;
 use super::fsutil::{self, FsError};
+use super::model::{ArmModel, ModelError};
+use super::pose::{PARAM_COUNT, TorsoPlacement};
+use super::silhouette::{SilhouetteConfig, SilhouetteOverrides};
 use super::target::{Target, TargetError};
+use super::voxel::{Grid, GridError};
 
 pub const PROJECT_VERSION: u32 = 1;
 
@@ -62,6 +68,20 @@ pub enum ProjectError {
     Camera(#[from] CameraError),
     #[error(transparent)]
     Target(#[from] TargetError),
+    #[error("{path}: {source}")]
+    Grid {
+        path: PathBuf,
+        #[source]
+        source: GridError,
+    },
+    #[error("{path}: {message}")]
+    Silhouette { path: PathBuf, message: String },
+    #[error("{path}: {source}")]
+    Model {
+        path: PathBuf,
+        #[source]
+        source: ModelError,
+    },
 }
 
 /// Image files of one camera.
@@ -90,6 +110,13 @@ pub struct ProjectCamera {
     pub correspondences: Vec<Correspondence>,
     #[serde(default)]
     pub images: CameraImages,
+    /// This camera's replacements for the shared silhouette settings.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub silhouette: SilhouetteOverrides,
+}
+
+fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
 }
 
 impl ProjectCamera {
@@ -121,7 +148,34 @@ pub struct Project {
     pub fps: Option<f64>,
     #[serde(default)]
     pub frame_count: usize,
+    /// The voxel space (default: the paper's 1 cm, 150 x 150 x 100).
+    #[serde(default)]
+    pub grid: Grid,
+    /// Silhouette settings shared by every camera (each may override some).
+    #[serde(default)]
+    pub silhouette: SilhouetteConfig,
+    #[serde(default)]
+    pub carve: CarveConfig,
+    /// The arm model (default: `assets/models/arm.json`).
+    #[serde(default)]
+    pub model: ArmModel,
+    #[serde(default)]
+    pub fit: FitConfig,
+    /// The first frame's pose, fitted by hand (or written by the studio); tracking starts here.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_pose: Option<InitialPose>,
     pub cameras: Vec<ProjectCamera>,
+}
+
+/// The hand-fitted first frame: the torso's placement (fixed while tracking) and the 8
+/// motion parameters (degrees, see `engine::pose`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialPose {
+    #[serde(default)]
+    pub frame: usize,
+    pub placement: TorsoPlacement,
+    pub params_deg: [f64; PARAM_COUNT],
 }
 
 #[derive(Deserialize)]
@@ -138,6 +192,12 @@ impl Project {
             calibration: CalibConfig::default(),
             fps: None,
             frame_count: 0,
+            grid: Grid::default(),
+            silhouette: SilhouetteConfig::default(),
+            carve: CarveConfig::default(),
+            model: ArmModel::default(),
+            fit: FitConfig::default(),
+            initial_pose: None,
             cameras,
         }
     }
@@ -196,6 +256,20 @@ impl Project {
                 path: path.to_path_buf(),
             });
         }
+        self.grid.validate().map_err(|source| ProjectError::Grid {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let model_err = |source| ProjectError::Model {
+            path: path.to_path_buf(),
+            source,
+        };
+        self.model.validate().map_err(model_err)?;
+        if let Some(initial) = &self.initial_pose {
+            self.model
+                .check_pose(&initial.params_deg)
+                .map_err(model_err)?;
+        }
         let mut names = HashSet::new();
         for cam in &self.cameras {
             if !names.insert(cam.name.as_str()) {
@@ -207,6 +281,13 @@ impl Project {
             if cam.image_from_world.is_some() {
                 cam.camera()?;
             }
+            self.silhouette
+                .with_overrides(&cam.silhouette)
+                .validate()
+                .map_err(|e| ProjectError::Silhouette {
+                    path: path.to_path_buf(),
+                    message: format!("camera '{}': {e}", cam.name),
+                })?;
         }
         Ok(())
     }
@@ -287,6 +368,7 @@ mod tests {
                     pixel_px: [1.0, 2.0],
                 }],
                 images: CameraImages::default(),
+                silhouette: SilhouetteOverrides::default(),
             }],
         )
     }

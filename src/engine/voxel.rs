@@ -42,10 +42,11 @@ pub struct Grid {
 
 impl Default for Grid {
     /// The paper's space: 1 cm voxels, 150 (X) x 150 (Y) x 100 (Z), centred on the person in
-    /// X and Y and spanning 30 cm below the waist (hanging hands) to 70 cm above it.
+    /// X and Y and spanning 20 cm below the waist (wrists of hanging arms) to 80 cm above it
+    /// (elbows of raised arms; the shoulders are 46 cm above the waist).
     fn default() -> Self {
         Self {
-            origin_cm: [-75.0, -75.0, -30.0],
+            origin_cm: [-75.0, -75.0, -20.0],
             voxel_cm: 1.0,
             dims: [150, 150, 100],
         }

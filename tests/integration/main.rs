@@ -2,4 +2,6 @@
 
 mod calib;
 mod carve;
+mod fit;
+mod middlebury;
 mod studio;

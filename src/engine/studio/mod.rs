@@ -315,7 +315,7 @@ pub fn generate(
     };
     let clicks = simulate_clicks(&cameras, &target, &cube_scene, config);
     let click_count = clicks.iter().map(Vec::len).sum();
-    write::project(out_dir, config, &cameras, clicks, frames)?;
+    write::project(out_dir, config, &cameras, clicks, &clip)?;
     let disturbances = schedule.describe(&cameras);
     write::truth(
         out_dir,

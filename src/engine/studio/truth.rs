@@ -33,6 +33,19 @@ pub struct TruthCamera {
 }
 
 impl TruthCamera {
+    /// The true camera (with its lens distortion).
+    pub fn camera(&self) -> Result<Camera, crate::engine::camera::CameraError> {
+        Ok(Camera::new(
+            &self.name,
+            self.image_size_px,
+            crate::engine::camera::matrix_from_rows(&self.image_from_world),
+        )?
+        .with_distortion(crate::engine::camera::RadialDistortion {
+            k1: self.k1,
+            k2: 0.0,
+        }))
+    }
+
     pub fn from_camera(camera: &Camera) -> Self {
         Self {
             name: camera.name.clone(),

@@ -16,10 +16,11 @@ use super::truth::{self, Truth, TruthCamera, TruthFrame};
 use super::{StudioConfig, StudioError};
 use crate::engine::calib::Correspondence;
 use crate::engine::camera::Camera;
+use crate::engine::carve::ArmVolume;
 use crate::engine::fsutil;
 use crate::engine::motion::MotionClip;
 use crate::engine::pose::PARAM_NAMES;
-use crate::engine::project::{CameraImages, Project, ProjectCamera};
+use crate::engine::project::{CameraImages, InitialPose, Project, ProjectCamera};
 
 fn write_err(path: &Path, e: impl std::fmt::Display) -> StudioError {
     StudioError::Write {
@@ -70,8 +71,9 @@ pub fn project(
     config: &StudioConfig,
     cameras: &[Camera],
     clicks: Vec<Vec<Correspondence>>,
-    frames: usize,
+    clip: &MotionClip,
 ) -> Result<(), StudioError> {
+    let frames = clip.frames.len();
     let target_path = out_dir.join("target.json");
     fsutil::write_atomic(&target_path, super::target_json().as_bytes())
         .map_err(|e| write_err(&target_path, e))?;
@@ -89,12 +91,21 @@ pub fn project(
                 calibration: Some(image_rel(cam, "calibration")),
                 frames: Some(frame_pattern(cam)),
             },
+            silhouette: Default::default(),
         })
         .collect();
     let mut project = Project::new("studio demo", cams);
     project.target = Some(PathBuf::from("target.json"));
     project.fps = Some(config.fps);
     project.frame_count = frames;
+    // The demo reproduces the paper's experiment: arms carved from skin AND foreground.
+    project.carve.volume = ArmVolume::Silhouette;
+    let first = &clip.frames[0];
+    project.initial_pose = Some(InitialPose {
+        frame: 0,
+        placement: first.placement,
+        params_deg: first.params_deg,
+    });
     let path = out_dir.join("project.json");
     project.save(&path).map_err(|e| write_err(&path, e))
 }

@@ -1,0 +1,105 @@
+//! `voxarm bench PROJECT`: times each stage over many frames after a warm-up, prints medians.
+//!
+//! Frames are decoded first (decoding is its own figure), then silhouettes and carving are
+//! timed per frame on the decoded images.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use serde_json::json;
+
+use super::Outcome;
+use crate::engine::pipeline::FramePipeline;
+use crate::engine::project::Project;
+
+/// Frames run untimed first (caches, thread pool, page faults).
+const WARM_UP_FRAMES: usize = 3;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The project file (calibrated).
+    pub project: PathBuf,
+    /// Frames to time (cycled through the sequence if it is shorter).
+    #[arg(long, default_value_t = 50)]
+    pub frames: usize,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn median(values: &mut [f64]) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    if n % 2 == 1 {
+        values[n / 2]
+    } else {
+        (values[n / 2 - 1] + values[n / 2]) / 2.0
+    }
+}
+
+fn ms_since(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+pub fn run(args: &Args) -> anyhow::Result<Outcome> {
+    let project = Project::load(&args.project)?;
+    let started = Instant::now();
+    let pipeline = FramePipeline::new(project, &args.project)?;
+    let setup_ms = ms_since(started);
+    let count = pipeline.frame_count();
+    anyhow::ensure!(count > 0, "the project has no frames to time");
+    let n = args.frames.max(1);
+    let indices: Vec<usize> = (0..n + WARM_UP_FRAMES).map(|i| i % count).collect();
+    let mut decode = Vec::new();
+    let mut frames = Vec::new();
+    for &i in &indices {
+        let t = Instant::now();
+        frames.push(pipeline.load_frame(i)?);
+        decode.push(ms_since(t));
+    }
+    let (mut silhouette, mut carve, mut voxels) = (Vec::new(), Vec::new(), Vec::new());
+    for (k, images) in frames.iter().enumerate() {
+        let t = Instant::now();
+        let masks = pipeline.silhouettes(images)?;
+        let s = ms_since(t);
+        let t = Instant::now();
+        let hull = pipeline.carve(&masks)?;
+        let c = ms_since(t);
+        if k >= WARM_UP_FRAMES {
+            silhouette.push(s);
+            carve.push(c);
+            voxels.push(hull.count() as f64);
+        }
+    }
+    let decode_ms = median(&mut decode[WARM_UP_FRAMES..]);
+    let silhouette_ms = median(&mut silhouette);
+    let carve_ms = median(&mut carve);
+    let voxels = median(&mut voxels);
+    let grid = pipeline.carver.grid();
+    let cameras = pipeline.carver.cameras().len();
+    let threads = rayon::current_num_threads();
+    let text = format!(
+        "{n} frames, {cameras} cameras, grid {:?} @ {} cm, {threads} threads (tables built in {setup_ms:.0} ms)\n\
+         median per frame: decode {decode_ms:.2} ms, silhouettes {silhouette_ms:.2} ms, carve {carve_ms:.2} ms ({voxels:.0} voxels)\n",
+        grid.dims, grid.voxel_cm
+    );
+    Ok(Outcome {
+        json: json!({
+            "frames": n,
+            "decode_ms": decode_ms,
+            "silhouette_ms": silhouette_ms,
+            "carve_ms": carve_ms,
+            "voxels": voxels,
+            "cameras": cameras,
+            "threads": threads,
+            "grid": grid.dims,
+            "voxel_cm": grid.voxel_cm,
+            "setup_ms": setup_ms,
+        }),
+        text,
+        exit_code: 0,
+    })
+}

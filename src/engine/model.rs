@@ -1,0 +1,396 @@
+//! The articulated arm model (paper section 3) and its match against a carved volume (eq. 6).
+//!
+//! A tree of rigid parts rooted at the torso: per side an upper arm (3 DOF at the shoulder)
+//! and a forearm (1 DOF at the elbow), 8 parameters as in [`super::pose`] (zero pose: arms
+//! hanging, elbows straight). Each part is an elliptic cylinder from its proximal joint along
+//! the segment (`length`, and two radii: along the segment's local x, which points forward in
+//! the zero pose, and local y, lateral). Dimensions, shoulder positions and joint limits live in
+//! a model file (`assets/models/arm.json`), stored in the project.
+//!
+//! The torso's placement (position and yaw) is part of the initial fit and fixed while
+//! tracking; parameter vectors are `[f64; 8]` so root DOFs can be added in front later.
+//!
+//! Match (eq. 6): per part, the share of its volume that is carved. The part is sampled on a
+//! lattice at the grid's voxel size in its own frame; each sample counts as matched when the
+//! voxel it falls in is in the target set (the skin voxels of an occlusion-aware carve, so an
+//! arm in front of the torso is not "matched" by torso voxels; else every carved voxel).
+
+use std::path::Path;
+
+use glam::{DMat3, DVec3};
+use serde::{Deserialize, Serialize};
+
+use super::fsutil;
+use super::pose::{self, ArmSkeleton, PARAM_COUNT, Side, TorsoPlacement};
+use super::voxel::{Grid, VoxelSet};
+
+pub const ARM_JSON: &str = include_str!("../../assets/models/arm.json");
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ModelError {
+    #[error("model file {source_name}: {message}; see assets/models/arm.json for the layout")]
+    Parse {
+        source_name: String,
+        message: String,
+    },
+    #[error("cannot read the model file: {0}")]
+    Io(String),
+    #[error("model: {what} is {value} cm; every length and radius must be a positive number")]
+    BadSize { what: &'static str, value: f64 },
+    #[error(
+        "model: the {joint} limits [{min}, {max}] deg are empty or not finite; give min <= max"
+    )]
+    BadLimits {
+        joint: &'static str,
+        min: f64,
+        max: f64,
+    },
+    #[error(
+        "pose: {param} = {value} deg is outside the model's limits [{min}, {max}]; move it inside or widen the limits"
+    )]
+    OutsideLimits {
+        param: &'static str,
+        value: f64,
+        min: f64,
+        max: f64,
+    },
+}
+
+/// Joint limits in degrees, `[min, max]` each (both arms).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Limits {
+    pub flexion: [f64; 2],
+    pub abduction: [f64; 2],
+    pub twist: [f64; 2],
+    pub elbow: [f64; 2],
+}
+
+impl Limits {
+    /// Limits of the 4 parameters of one arm, in parameter order.
+    pub fn per_arm(&self) -> [[f64; 2]; 4] {
+        [self.flexion, self.abduction, self.twist, self.elbow]
+    }
+
+    /// Limits of parameter `i` of the 8.
+    pub fn of_param(&self, i: usize) -> [f64; 2] {
+        self.per_arm()[i % 4]
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmModel {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    pub skeleton: ArmSkeleton,
+    pub upper_arm_radii_cm: [f64; 2],
+    pub forearm_radii_cm: [f64; 2],
+    pub limits_deg: Limits,
+}
+
+impl Default for ArmModel {
+    fn default() -> Self {
+        // The built-in file is compiled in and covered by a test.
+        Self::from_json(ARM_JSON, "built-in arm.json").unwrap_or_else(|e| panic!("{e}"))
+    }
+}
+
+/// The 4 parts, in tree order per side.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Part {
+    LeftUpperArm,
+    LeftForearm,
+    RightUpperArm,
+    RightForearm,
+}
+
+impl Part {
+    pub const ALL: [Part; 4] = [
+        Part::LeftUpperArm,
+        Part::LeftForearm,
+        Part::RightUpperArm,
+        Part::RightForearm,
+    ];
+
+    pub fn side(self) -> Side {
+        match self {
+            Part::LeftUpperArm | Part::LeftForearm => Side::Left,
+            Part::RightUpperArm | Part::RightForearm => Side::Right,
+        }
+    }
+
+    pub fn is_forearm(self) -> bool {
+        matches!(self, Part::LeftForearm | Part::RightForearm)
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Part::LeftUpperArm => "left_upper_arm",
+            Part::LeftForearm => "left_forearm",
+            Part::RightUpperArm => "right_upper_arm",
+            Part::RightForearm => "right_forearm",
+        }
+    }
+}
+
+/// A part's placement: its proximal joint and its rotation (world from part).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PartPose {
+    pub origin_cm: DVec3,
+    pub rotation: DMat3,
+}
+
+impl ArmModel {
+    pub fn load(path: &Path) -> Result<Self, ModelError> {
+        let text = fsutil::read_to_string(path).map_err(|e| ModelError::Io(e.to_string()))?;
+        Self::from_json(&text, &path.display().to_string())
+    }
+
+    pub fn from_json(text: &str, source_name: &str) -> Result<Self, ModelError> {
+        let model: ArmModel = serde_json::from_str(text).map_err(|e| ModelError::Parse {
+            source_name: source_name.to_string(),
+            message: e.to_string(),
+        })?;
+        model.validate()?;
+        Ok(model)
+    }
+
+    pub fn validate(&self) -> Result<(), ModelError> {
+        let sizes = [
+            ("upper arm length", self.skeleton.upper_arm_cm),
+            ("forearm length", self.skeleton.forearm_cm),
+            ("upper arm radius (x)", self.upper_arm_radii_cm[0]),
+            ("upper arm radius (y)", self.upper_arm_radii_cm[1]),
+            ("forearm radius (x)", self.forearm_radii_cm[0]),
+            ("forearm radius (y)", self.forearm_radii_cm[1]),
+        ];
+        for (what, value) in sizes {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(ModelError::BadSize { what, value });
+            }
+        }
+        if !self
+            .skeleton
+            .left_shoulder_in_torso_cm
+            .iter()
+            .all(|v| v.is_finite())
+        {
+            return Err(ModelError::BadSize {
+                what: "shoulder position",
+                value: f64::NAN,
+            });
+        }
+        let l = &self.limits_deg;
+        for (joint, [min, max]) in [
+            ("flexion", l.flexion),
+            ("abduction", l.abduction),
+            ("twist", l.twist),
+            ("elbow", l.elbow),
+        ] {
+            if !(min.is_finite() && max.is_finite() && min <= max) {
+                return Err(ModelError::BadLimits { joint, min, max });
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks a pose against the joint limits.
+    pub fn check_pose(&self, params_deg: &[f64; PARAM_COUNT]) -> Result<(), ModelError> {
+        for (i, &value) in params_deg.iter().enumerate() {
+            let [min, max] = self.limits_deg.of_param(i);
+            if !(value >= min && value <= max) {
+                return Err(ModelError::OutsideLimits {
+                    param: pose::PARAM_NAMES[i],
+                    value,
+                    min,
+                    max,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Clamps a pose into the joint limits.
+    pub fn clamp(&self, params_deg: &mut [f64; PARAM_COUNT]) {
+        for (i, v) in params_deg.iter_mut().enumerate() {
+            let [min, max] = self.limits_deg.of_param(i);
+            *v = v.clamp(min, max);
+        }
+    }
+
+    pub fn length_cm(&self, part: Part) -> f64 {
+        if part.is_forearm() {
+            self.skeleton.forearm_cm
+        } else {
+            self.skeleton.upper_arm_cm
+        }
+    }
+
+    pub fn radii_cm(&self, part: Part) -> [f64; 2] {
+        if part.is_forearm() {
+            self.forearm_radii_cm
+        } else {
+            self.upper_arm_radii_cm
+        }
+    }
+
+    /// Forward kinematics of every part.
+    pub fn part_poses(
+        &self,
+        placement: &TorsoPlacement,
+        params_deg: &[f64; PARAM_COUNT],
+    ) -> [PartPose; 4] {
+        let arm = |side| pose::arm_in_world(&self.skeleton, placement, params_deg, side);
+        let (l, r) = (arm(Side::Left), arm(Side::Right));
+        [
+            PartPose {
+                origin_cm: l.shoulder_cm,
+                rotation: l.upper_arm_rotation,
+            },
+            PartPose {
+                origin_cm: l.elbow_cm,
+                rotation: l.forearm_rotation,
+            },
+            PartPose {
+                origin_cm: r.shoulder_cm,
+                rotation: r.upper_arm_rotation,
+            },
+            PartPose {
+                origin_cm: r.elbow_cm,
+                rotation: r.forearm_rotation,
+            },
+        ]
+    }
+
+    /// Sample points of a part in its own frame: a lattice at `spacing_cm` filling the
+    /// elliptic cylinder (axis along -z from the joint).
+    pub fn part_samples(&self, part: Part, spacing_cm: f64) -> Vec<DVec3> {
+        let [a, b] = self.radii_cm(part);
+        let length = self.length_cm(part);
+        let s = spacing_cm.max(1e-3);
+        let (na, nb, nl) = (
+            (a / s).ceil() as i64,
+            (b / s).ceil() as i64,
+            (length / s).ceil() as i64,
+        );
+        let mut out = Vec::new();
+        for k in 0..nl {
+            let z = -(k as f64 + 0.5) * s;
+            if -z > length {
+                continue;
+            }
+            for i in -na..=na {
+                for j in -nb..=nb {
+                    let (x, y) = (i as f64 * s, j as f64 * s);
+                    if (x / a).powi(2) + (y / b).powi(2) <= 1.0 {
+                        out.push(DVec3::new(x, y, z));
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Scores poses against one carved volume: eq. 6 per part.
+pub struct MatchScorer<'a> {
+    pub model: &'a ArmModel,
+    pub placement: TorsoPlacement,
+    grid: Grid,
+    target: &'a VoxelSet,
+    samples: [Vec<DVec3>; 4],
+}
+
+impl<'a> MatchScorer<'a> {
+    /// `target`: the voxels that count as matched (skin voxels, or all carved voxels).
+    pub fn new(
+        model: &'a ArmModel,
+        placement: TorsoPlacement,
+        grid: Grid,
+        target: &'a VoxelSet,
+    ) -> Self {
+        let samples = Part::ALL.map(|p| model.part_samples(p, grid.voxel_cm));
+        Self {
+            model,
+            placement,
+            grid,
+            target,
+            samples,
+        }
+    }
+
+    /// (matched samples, samples) of a part at a pose.
+    pub fn part_counts(&self, part: Part, pose: &PartPose) -> (usize, usize) {
+        let samples = &self.samples[part as usize];
+        let inv = 1.0 / self.grid.voxel_cm;
+        let o = DVec3::from(self.grid.origin_cm);
+        let [nx, ny, nz] = self.grid.dims;
+        let mut matched = 0;
+        for &local in samples {
+            let rel = (pose.origin_cm + pose.rotation * local - o) * inv;
+            if rel.x < 0.0 || rel.y < 0.0 || rel.z < 0.0 {
+                continue;
+            }
+            let (i, j, k) = (rel.x as usize, rel.y as usize, rel.z as usize);
+            if i < nx && j < ny && k < nz && self.target.contains(i + nx * (j + ny * k)) {
+                matched += 1;
+            }
+        }
+        (matched, samples.len())
+    }
+
+    /// Per-part ratios (eq. 6) in [`Part::ALL`] order.
+    pub fn ratios(&self, params_deg: &[f64; PARAM_COUNT]) -> [f64; 4] {
+        let poses = self.model.part_poses(&self.placement, params_deg);
+        Part::ALL.map(|p| {
+            let (m, n) = self.part_counts(p, &poses[p as usize]);
+            if n == 0 { 0.0 } else { m as f64 / n as f64 }
+        })
+    }
+
+    pub fn sample_count(&self, part: Part) -> usize {
+        self.samples[part as usize].len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_built_in_model_is_valid_and_bad_models_are_refused() {
+        let m = ArmModel::default();
+        assert!(m.validate().is_ok());
+        let mut bad = m.clone();
+        bad.skeleton.forearm_cm = -3.0;
+        assert!(matches!(bad.validate(), Err(ModelError::BadSize { .. })));
+        let missing = ARM_JSON.replace("\"forearm_radii_cm\"", "\"forearm_radius\"");
+        assert!(matches!(
+            ArmModel::from_json(&missing, "t"),
+            Err(ModelError::Parse { .. })
+        ));
+        let mut pose = [0.0; 8];
+        pose[3] = -20.0;
+        assert!(matches!(
+            m.check_pose(&pose),
+            Err(ModelError::OutsideLimits { .. })
+        ));
+    }
+
+    #[test]
+    fn samples_fill_the_cylinder_volume() {
+        let m = ArmModel::default();
+        for part in Part::ALL {
+            let [a, b] = m.radii_cm(part);
+            let volume = std::f64::consts::PI * a * b * m.length_cm(part);
+            let n = m.part_samples(part, 0.5).len() as f64 * 0.125;
+            assert!(
+                (n - volume).abs() / volume < 0.05,
+                "{part:?}: {n} vs {volume}"
+            );
+        }
+    }
+}

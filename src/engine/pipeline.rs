@@ -1,0 +1,217 @@
+//! One frame through the method: decode each camera's image, cut its silhouettes, carve.
+//!
+//! [`FramePipeline::new`] does the slow, once-per-project work (the carver's voxel-to-pixel
+//! tables, the backgrounds: the project's background images, or the per-pixel median of
+//! frames spread over the sequence where a camera has none); the per-frame calls are the hot
+//! path the workbench runs while a slider moves.
+
+use std::path::{Path, PathBuf};
+
+use image::RgbImage;
+use rayon::prelude::*;
+
+use super::carve::{ArmVolume, CameraMasks, CarveError, Carver, Hull};
+use super::mask::Mask;
+use super::project::{Project, ProjectError, frame_path};
+use super::silhouette::{SilhouetteCutter, SilhouetteError, median_background};
+
+/// Frames sampled for a median background when a camera has no background image.
+const MEDIAN_BACKGROUND_FRAMES: usize = 25;
+
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    #[error(transparent)]
+    Project(#[from] ProjectError),
+    #[error(transparent)]
+    Carve(#[from] CarveError),
+    #[error("camera '{camera}': {source}")]
+    Silhouette {
+        camera: String,
+        #[source]
+        source: SilhouetteError,
+    },
+    #[error(
+        "cannot read image {path}: {message}; check that the file exists and is a PNG/JPEG/TIFF/BMP"
+    )]
+    Image { path: PathBuf, message: String },
+    #[error(
+        "image {path} is {got_w}x{got_h} px but camera '{camera}' is {want_w}x{want_h}; use this camera's own images"
+    )]
+    ImageSize {
+        path: PathBuf,
+        camera: String,
+        got_w: u32,
+        got_h: u32,
+        want_w: u32,
+        want_h: u32,
+    },
+    #[error(
+        "camera '{camera}' has no frame images in the project; add its \"images.frames\" pattern"
+    )]
+    NoFrames { camera: String },
+    #[error("frame {index} is past the end of the sequence ({count} frames)")]
+    FrameOutOfRange { index: usize, count: usize },
+}
+
+/// The masks of one camera for one frame.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FrameMasks {
+    /// What the hull is carved with.
+    pub carve: Mask,
+    /// Skin (occlusion-aware mode only).
+    pub skin: Option<Mask>,
+}
+
+pub struct FramePipeline {
+    pub project: Project,
+    project_path: PathBuf,
+    pub carver: Carver,
+    cutters: Vec<SilhouetteCutter>,
+}
+
+/// Loads an image as 8-bit RGB, checking its size against the camera's.
+pub fn load_rgb(path: &Path, camera: &str, size: [u32; 2]) -> Result<RgbImage, PipelineError> {
+    let img = image::open(path).map_err(|e| PipelineError::Image {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let rgb = img.to_rgb8();
+    if rgb.dimensions() != (size[0], size[1]) {
+        return Err(PipelineError::ImageSize {
+            path: path.to_path_buf(),
+            camera: camera.to_string(),
+            got_w: rgb.width(),
+            got_h: rgb.height(),
+            want_w: size[0],
+            want_h: size[1],
+        });
+    }
+    Ok(rgb)
+}
+
+impl FramePipeline {
+    pub fn new(project: Project, project_path: &Path) -> Result<Self, PipelineError> {
+        let cameras = project.solved_cameras()?;
+        let carver = Carver::new(project.grid, cameras)?;
+        let mut pipeline = Self {
+            project,
+            project_path: project_path.to_path_buf(),
+            carver,
+            cutters: Vec::new(),
+        };
+        pipeline.cutters = (0..pipeline.project.cameras.len())
+            .into_par_iter()
+            .map(|c| pipeline.cutter(c))
+            .collect::<Result<_, _>>()?;
+        Ok(pipeline)
+    }
+
+    pub fn frame_count(&self) -> usize {
+        self.project.frame_count
+    }
+
+    fn cutter(&self, c: usize) -> Result<SilhouetteCutter, PipelineError> {
+        let cam = &self.project.cameras[c];
+        let config = self.project.silhouette.with_overrides(&cam.silhouette);
+        let background = match &cam.images.background {
+            Some(rel) => {
+                let path = Project::resolve(&self.project_path, rel);
+                Some(load_rgb(&path, &cam.name, cam.image_size_px)?)
+            }
+            None if config.mode.needs_background()
+                || self.project.carve.volume == ArmVolume::OcclusionAware =>
+            {
+                let n = self.frame_count().min(MEDIAN_BACKGROUND_FRAMES);
+                let count = self.frame_count();
+                let frames = (0..n)
+                    .map(|i| self.load_image(c, i * count / n.max(1)))
+                    .collect::<Result<Vec<_>, _>>()?;
+                Some(
+                    median_background(&frames).map_err(|source| PipelineError::Silhouette {
+                        camera: cam.name.clone(),
+                        source,
+                    })?,
+                )
+            }
+            None => None,
+        };
+        SilhouetteCutter::new(config, background).map_err(|source| PipelineError::Silhouette {
+            camera: cam.name.clone(),
+            source,
+        })
+    }
+
+    /// Decodes camera `c`'s image of frame `index`.
+    pub fn load_image(&self, c: usize, index: usize) -> Result<RgbImage, PipelineError> {
+        let cam = &self.project.cameras[c];
+        let Some(pattern) = &cam.images.frames else {
+            return Err(PipelineError::NoFrames {
+                camera: cam.name.clone(),
+            });
+        };
+        if index >= self.frame_count() {
+            return Err(PipelineError::FrameOutOfRange {
+                index,
+                count: self.frame_count(),
+            });
+        }
+        let path = Project::resolve(&self.project_path, Path::new(&frame_path(pattern, index)));
+        load_rgb(&path, &cam.name, cam.image_size_px)
+    }
+
+    /// Decodes every camera's image of a frame (in parallel).
+    pub fn load_frame(&self, index: usize) -> Result<Vec<RgbImage>, PipelineError> {
+        (0..self.project.cameras.len())
+            .into_par_iter()
+            .map(|c| self.load_image(c, index))
+            .collect()
+    }
+
+    /// Silhouettes of every camera (in parallel), as the carve mode needs them.
+    pub fn silhouettes(&self, images: &[RgbImage]) -> Result<Vec<FrameMasks>, PipelineError> {
+        let volume = self.project.carve.volume;
+        images
+            .par_iter()
+            .zip(&self.cutters)
+            .zip(&self.project.cameras)
+            .map(|((image, cutter), cam)| {
+                let err = |source| PipelineError::Silhouette {
+                    camera: cam.name.clone(),
+                    source,
+                };
+                Ok(match volume {
+                    ArmVolume::Silhouette => FrameMasks {
+                        carve: cutter.mask(image).map_err(err)?,
+                        skin: None,
+                    },
+                    ArmVolume::OcclusionAware => {
+                        let m = cutter.masks(image).map_err(err)?;
+                        FrameMasks {
+                            carve: m.foreground,
+                            skin: Some(m.skin),
+                        }
+                    }
+                })
+            })
+            .collect()
+    }
+
+    pub fn carve(&self, masks: &[FrameMasks]) -> Result<Hull, PipelineError> {
+        let views: Vec<CameraMasks<'_>> = masks
+            .iter()
+            .map(|m| CameraMasks {
+                carve: &m.carve,
+                skin: m.skin.as_ref(),
+            })
+            .collect();
+        Ok(self.carver.carve(&views, &self.project.carve)?)
+    }
+
+    /// Decode, silhouettes and carve of one frame.
+    pub fn process(&self, index: usize) -> Result<(Vec<FrameMasks>, Hull), PipelineError> {
+        let images = self.load_frame(index)?;
+        let masks = self.silhouettes(&images)?;
+        let hull = self.carve(&masks)?;
+        Ok((masks, hull))
+    }
+}

@@ -1,0 +1,244 @@
+//! Silhouettes: cut the person, or its bare skin, out of each camera image (paper 2.2, 5.2).
+//!
+//! Three modes ([`SilhouetteMode`]): the background difference (per-pixel RGB distance to a
+//! background image above a threshold), a skin-colour key (a YCbCr box), and both combined
+//! (skin AND foreground), which is how the paper's experiment cuts out the arms against its
+//! blue studio. The background is a background image, or the per-pixel median of frames
+//! ([`median_background`]). The threshold defaults to a multiple of the noise measured in
+//! the image itself ([`Threshold::Auto`], [`estimate_noise`]). Raw masks are cleaned by an
+//! opening, a closing and the removal of small blobs ([`CleanupConfig`], [`clean_up`]).
+//!
+//! Image conventions: pixels, origin top-left, y down; RGB 8-bit; distances and colour
+//! bounds in 8-bit levels. Output [`Mask`]s are one byte per pixel, row-major.
+//!
+//! Speed: the per-pixel pass is integer code over bands of rows in parallel (squared
+//! distances against a squared threshold, fixed-point YCbCr); the default clean-up
+//! (radius 1) runs on the mask bytes; the two masks of [`SilhouetteCutter::masks`] are
+//! cleaned in parallel.
+
+mod cleanup;
+mod config;
+mod median;
+mod noise;
+mod pass;
+#[cfg(test)]
+mod tests;
+
+use image::RgbImage;
+
+use crate::engine::mask::Mask;
+
+pub use cleanup::clean_up;
+pub use config::{
+    CleanupConfig, DifferenceConfig, DistanceMetric, SilhouetteConfig, SilhouetteMode,
+    SilhouetteOverrides, SkinKey, Threshold,
+};
+pub use median::median_background;
+pub use noise::{
+    AUTO_FLOOR_LEVELS, AUTO_SIGMA_MULTIPLE_EUCLIDEAN, AUTO_SIGMA_MULTIPLE_MAX_CHANNEL,
+    NOISE_ROW_STEP, NoiseEstimate, estimate_noise,
+};
+
+use pass::{DiffTest, SkinTest};
+
+#[derive(Debug, thiserror::Error)]
+pub enum SilhouetteError {
+    #[error(
+        "the image is {}x{} px but the background is {}x{} px; use a background taken by the same camera at the same resolution",
+        .image_px[0], .image_px[1], .background_px[0], .background_px[1]
+    )]
+    SizeMismatch {
+        /// Width and height of the image.
+        image_px: [u32; 2],
+        /// Width and height of the background.
+        background_px: [u32; 2],
+    },
+    #[error("the {what} image is empty (0 pixels); check that its file was found and decoded")]
+    EmptyImage {
+        /// Which image: "frame", "background", ...
+        what: &'static str,
+    },
+    #[error(
+        "silhouette mode {mode:?} needs a background image; give the camera's background image, build one from frames with median_background, or use mode \"skin\""
+    )]
+    BackgroundMissing { mode: SilhouetteMode },
+    #[error(
+        "a median background needs at least one frame (better 10 or more, with the person moving); pass the camera's frames"
+    )]
+    NoFrames,
+    #[error(
+        "frame {index} is {}x{} px but frame 0 is {}x{} px; a median background takes the frames of one camera only",
+        .frame_px[0], .frame_px[1], .first_px[0], .first_px[1]
+    )]
+    FrameSizeMismatch {
+        /// Position of the offending frame in the slice.
+        index: usize,
+        frame_px: [u32; 2],
+        first_px: [u32; 2],
+    },
+    #[error("silhouette setting {field} is {reason}")]
+    InvalidConfig {
+        /// Path of the setting, e.g. "skin.cb_min".
+        field: &'static str,
+        reason: String,
+    },
+    #[error("the image is {width}x{height} px, 2^32 pixels or more; scale it down")]
+    ImageTooLarge { width: u32, height: u32 },
+}
+
+/// Both masks of one image.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SilhouetteMasks {
+    /// Background difference: the whole person (and anything else new in the scene).
+    pub foreground: Mask,
+    /// Skin colour AND foreground, cleaned, then cut to the cleaned foreground, so
+    /// `skin` is always inside `foreground`: foreground-but-not-skin is what may hide skin
+    /// (torso, clothes, an occluder).
+    pub skin: Mask,
+}
+
+/// The silhouette cutter of one camera: a config and, for the modes that need it, the
+/// background image.
+#[derive(Clone, Debug)]
+pub struct SilhouetteCutter {
+    config: SilhouetteConfig,
+    background: Option<RgbImage>,
+    skin: SkinTest,
+}
+
+impl SilhouetteCutter {
+    /// Checks the config and that the mode has the background it needs.
+    pub fn new(
+        config: SilhouetteConfig,
+        background: Option<RgbImage>,
+    ) -> Result<Self, SilhouetteError> {
+        config.validate()?;
+        match &background {
+            Some(bg) => check_image(bg, "background")?,
+            None if config.mode.needs_background() => {
+                return Err(SilhouetteError::BackgroundMissing { mode: config.mode });
+            }
+            None => {}
+        }
+        Ok(Self {
+            skin: SkinTest::new(&config.skin),
+            config,
+            background,
+        })
+    }
+
+    pub fn config(&self) -> &SilhouetteConfig {
+        &self.config
+    }
+
+    pub fn background(&self) -> Option<&RgbImage> {
+        self.background.as_ref()
+    }
+
+    /// The difference threshold (levels) used for this image: the configured one, or for
+    /// [`Threshold::Auto`] the one from this image's noise.
+    pub fn threshold_levels(&self, image: &RgbImage) -> Result<f64, SilhouetteError> {
+        let background = self.background_for(image)?;
+        Ok(self.threshold_with(image, background))
+    }
+
+    /// Foreground and skin masks of an image (needs a background, whatever the mode).
+    pub fn masks(&self, image: &RgbImage) -> Result<SilhouetteMasks, SilhouetteError> {
+        let background = self.background_for(image)?;
+        let diff = self.diff_test(image, background);
+        let (w, h) = (image.width() as usize, image.height() as usize);
+        let (fg, skin) = pass::both(image.as_raw(), background.as_raw(), w, h, diff, self.skin);
+        let (fg, mut skin) = rayon::join(|| self.clean(fg, image), || self.clean(skin, image));
+        for (s, &f) in skin.iter_mut().zip(&fg) {
+            *s = u8::from(*s != 0 && f != 0);
+        }
+        Ok(SilhouetteMasks {
+            foreground: to_mask(image, fg)?,
+            skin: to_mask(image, skin)?,
+        })
+    }
+
+    /// The cleaned mask of the configured mode: the foreground, the raw skin key, or skin
+    /// AND foreground.
+    pub fn mask(&self, image: &RgbImage) -> Result<Mask, SilhouetteError> {
+        let (w, h) = (image.width() as usize, image.height() as usize);
+        let bytes = match self.config.mode {
+            SilhouetteMode::Skin => {
+                check_image(image, "frame")?;
+                pass::skin(image.as_raw(), w, h, self.skin)
+            }
+            SilhouetteMode::Difference => {
+                let background = self.background_for(image)?;
+                let test = self.diff_test(image, background);
+                pass::difference(image.as_raw(), background.as_raw(), w, h, test)
+            }
+            SilhouetteMode::SkinAndForeground => {
+                let background = self.background_for(image)?;
+                let test = self.diff_test(image, background);
+                pass::both(image.as_raw(), background.as_raw(), w, h, test, self.skin).1
+            }
+        };
+        to_mask(image, self.clean(bytes, image))
+    }
+
+    fn background_for(&self, image: &RgbImage) -> Result<&RgbImage, SilhouetteError> {
+        let Some(background) = &self.background else {
+            return Err(SilhouetteError::BackgroundMissing {
+                mode: self.config.mode,
+            });
+        };
+        check_pair(image, background)?;
+        Ok(background)
+    }
+
+    fn threshold_with(&self, image: &RgbImage, background: &RgbImage) -> f64 {
+        match self.config.difference.threshold {
+            Threshold::Levels(t) => t,
+            Threshold::Auto => noise::noise_of(image, background)
+                .auto_threshold_levels(self.config.difference.metric),
+        }
+    }
+
+    fn diff_test(&self, image: &RgbImage, background: &RgbImage) -> DiffTest {
+        DiffTest::new(
+            self.config.difference.metric,
+            self.threshold_with(image, background),
+        )
+    }
+
+    fn clean(&self, bytes: Vec<u8>, image: &RgbImage) -> Vec<u8> {
+        let (w, h) = (image.width() as usize, image.height() as usize);
+        cleanup::clean_bytes(bytes, w, h, &self.config.cleanup)
+    }
+}
+
+/// Non-empty and small enough for the mask code (`connected_components` takes < 2^32 px).
+fn check_image(image: &RgbImage, what: &'static str) -> Result<(), SilhouetteError> {
+    let (width, height) = image.dimensions();
+    if width == 0 || height == 0 {
+        return Err(SilhouetteError::EmptyImage { what });
+    }
+    if u64::from(width) * u64::from(height) >= 1 << 32 {
+        return Err(SilhouetteError::ImageTooLarge { width, height });
+    }
+    Ok(())
+}
+
+/// Both images usable and of one size.
+fn check_pair(image: &RgbImage, background: &RgbImage) -> Result<(), SilhouetteError> {
+    check_image(image, "frame")?;
+    check_image(background, "background")?;
+    if image.dimensions() != background.dimensions() {
+        return Err(SilhouetteError::SizeMismatch {
+            image_px: [image.width(), image.height()],
+            background_px: [background.width(), background.height()],
+        });
+    }
+    Ok(())
+}
+
+fn to_mask(image: &RgbImage, bytes: Vec<u8>) -> Result<Mask, SilhouetteError> {
+    let (width, height) = image.dimensions();
+    Mask::from_bytes(width as usize, height as usize, bytes)
+        .ok_or(SilhouetteError::ImageTooLarge { width, height })
+}

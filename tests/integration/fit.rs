@@ -1,0 +1,105 @@
+//! Fitting the arm model: recovery of known poses from the model's own voxels.
+
+use glam::DVec3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use voxarm::engine::fit::{self, FitConfig};
+use voxarm::engine::model::{ArmModel, MatchScorer, Part};
+use voxarm::engine::pose::TorsoPlacement;
+use voxarm::engine::voxel::{Grid, VoxelSet};
+
+/// The voxels whose centres lie inside the model's parts at a pose.
+fn voxelise(
+    model: &ArmModel,
+    placement: &TorsoPlacement,
+    params: &[f64; 8],
+    grid: &Grid,
+) -> VoxelSet {
+    let poses = model.part_poses(placement, params);
+    let mut set = VoxelSet::new(grid.len());
+    for v in 0..grid.len() {
+        let c = grid.center_of_index(v);
+        let inside = Part::ALL.iter().any(|&p| {
+            let pose = &poses[p as usize];
+            let q = pose.rotation.transpose() * (c - pose.origin_cm);
+            let [a, b] = model.radii_cm(p);
+            -q.z >= 0.0
+                && -q.z <= model.length_cm(p)
+                && (q.x / a).powi(2) + (q.y / b).powi(2) <= 1.0
+        });
+        if inside {
+            set.insert(v);
+        }
+    }
+    set
+}
+
+#[test]
+fn fit_recovers_a_known_pose_from_the_models_own_voxels_within_one_step() {
+    let model = ArmModel::default();
+    let placement = TorsoPlacement::default();
+    let grid = Grid {
+        origin_cm: [-80.0, -80.0, -30.0],
+        voxel_cm: 1.0,
+        dims: [160, 160, 130],
+    };
+    let config = FitConfig {
+        step_deg: 2.0,
+        ..FitConfig::default()
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for trial in 0..4 {
+        // Elbows bent (twist observable), arms away from the singular abduction of 90.
+        let truth = [
+            rng.random_range(10.0..120.0),
+            rng.random_range(10.0..60.0),
+            rng.random_range(-40.0..40.0),
+            rng.random_range(40.0..110.0),
+            rng.random_range(10.0..120.0),
+            rng.random_range(10.0..60.0),
+            rng.random_range(-40.0..40.0),
+            rng.random_range(40.0..110.0),
+        ];
+        let voxels = voxelise(&model, &placement, &truth, &grid);
+        let scorer = MatchScorer::new(&model, placement, grid, &voxels);
+        let mut start = truth;
+        for v in &mut start {
+            *v += rng.random_range(-10.0..10.0);
+        }
+        let result = fit::fit(&scorer, &start, &config);
+        // Compare where the parts end up (joint positions), which is what an angle step
+        // quantises: one step at the wrist is 2 deg x 56 cm ~ 2 cm, plus a voxel.
+        let joints = |p: &[f64; 8]| {
+            let poses = model.part_poses(&placement, p);
+            [1, 3].map(|i| {
+                poses[i].origin_cm
+                    + poses[i].rotation * DVec3::new(0.0, 0.0, -model.skeleton.forearm_cm)
+            })
+        };
+        let tolerance = config.step_deg.to_radians()
+            * (model.skeleton.upper_arm_cm + model.skeleton.forearm_cm)
+            + grid.voxel_cm;
+        for (w_fit, w_true) in joints(&result.params_deg).iter().zip(joints(&truth)) {
+            let err = (*w_fit - w_true).length();
+            assert!(
+                err < tolerance,
+                "trial {trial}: wrist {err:.2} cm off (tolerance {tolerance:.2}); fit {:?} truth {truth:?}",
+                result.params_deg
+            );
+        }
+        for (i, (f, t)) in result.params_deg.iter().zip(&truth).enumerate() {
+            // Each angle within one step, twice the step for twist (it moves the forearm less).
+            let allowed = if i % 4 == 2 { 3.0 } else { 1.5 } * config.step_deg;
+            assert!(
+                (f - t).abs() <= allowed,
+                "trial {trial}: param {i} fit {f:.1} truth {t:.1}"
+            );
+        }
+        assert!(
+            !result.low_match,
+            "trial {trial}: ratios {:?}",
+            result.ratios
+        );
+    }
+}
