@@ -12,6 +12,7 @@ pub mod calibrate;
 pub mod carve;
 pub mod import;
 pub mod studio;
+pub mod track;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -35,6 +36,8 @@ pub enum Command {
     Carve(carve::Args),
     /// Time each stage over many frames (medians).
     Bench(bench::Args),
+    /// Track the sequence: carve, fit, AR Kalman filter (on, off or both), against truth.
+    Track(track::Args),
     /// Render the synthetic studio: a 4-camera project with exact ground truth.
     Studio(studio::Args),
 }
@@ -59,6 +62,7 @@ pub fn run(command: Command) -> i32 {
         Command::Studio(args) => report(args.json, studio::run(&args)),
         Command::Carve(args) => report(args.json, carve::run(&args)),
         Command::Bench(args) => report(args.json, bench::run(&args)),
+        Command::Track(args) => report(args.json, track::run(&args)),
     }
 }
 

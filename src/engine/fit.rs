@@ -71,7 +71,7 @@ impl ArmSearch<'_, '_> {
     }
 
     /// Matched and total samples of this arm's parts (`which`: upper, forearm).
-    fn counts(&self, arm: &[f64; 4], upper: bool, fore: bool) -> (usize, usize) {
+    fn counts(&self, arm: &[f64; 4], upper: bool, fore: bool, coarse: bool) -> (usize, usize) {
         let poses = self
             .scorer
             .model
@@ -83,7 +83,12 @@ impl ArmSearch<'_, '_> {
         let mut total = (0, 0);
         for (part, on) in [(u, upper), (f, fore)] {
             if on {
-                let (m, n) = self.scorer.part_counts(part, &poses[part as usize]);
+                let pose = &poses[part as usize];
+                let (m, n) = if coarse {
+                    self.scorer.part_counts_coarse(part, pose)
+                } else {
+                    self.scorer.part_counts(part, pose)
+                };
                 total.0 += m;
                 total.1 += n;
             }
@@ -91,8 +96,8 @@ impl ArmSearch<'_, '_> {
         total
     }
 
-    fn score(&self, arm: &[f64; 4], upper: bool, fore: bool) -> f64 {
-        let (m, n) = self.counts(arm, upper, fore);
+    fn score(&self, arm: &[f64; 4], upper: bool, fore: bool, coarse: bool) -> f64 {
+        let (m, n) = self.counts(arm, upper, fore, coarse);
         let ratio = if n == 0 { 0.0 } else { m as f64 / n as f64 };
         let moved: f64 = arm
             .iter()
@@ -102,7 +107,10 @@ impl ArmSearch<'_, '_> {
         ratio - STAY_PENALTY * moved
     }
 
-    /// Coarse-to-fine search over the parameters `dims` (indices into the arm's 4).
+    /// Coarse-to-fine search over the parameters `dims` (indices into the arm's 4): +-2
+    /// steps at the coarsest level, then +-1 step per halving (the optimum lies within one
+    /// finer step of the coarser level's best). Levels coarser than twice the final step
+    /// score on the coarse sample lattice.
     fn search(
         &self,
         arm: &mut [f64; 4],
@@ -112,21 +120,23 @@ impl ArmSearch<'_, '_> {
         config: &FitConfig,
     ) {
         let mut step = config.coarse_step_deg.max(config.step_deg);
-        let mut best = self.score(arm, upper, fore);
+        let mut reach = 2.0;
         loop {
+            let coarse = step > 2.0 * config.step_deg;
             let centre = *arm;
-            let offsets = [-2.0, -1.0, 0.0, 1.0, 2.0];
-            let combos = offsets.len().pow(dims.len() as u32);
+            let mut best = self.score(arm, upper, fore, coarse);
+            let per_dim = 2 * reach as usize + 1;
+            let combos = per_dim.pow(dims.len() as u32);
             for combo in 0..combos {
                 let mut candidate = centre;
                 let mut c = combo;
                 for &d in dims {
-                    let o = offsets[c % offsets.len()];
-                    c /= offsets.len();
+                    let o = (c % per_dim) as f64 - reach;
+                    c /= per_dim;
                     let [lo, hi] = self.limits[d];
                     candidate[d] = (centre[d] + o * step).clamp(lo, hi);
                 }
-                let s = self.score(&candidate, upper, fore);
+                let s = self.score(&candidate, upper, fore, coarse);
                 if s > best {
                     best = s;
                     *arm = candidate;
@@ -136,12 +146,13 @@ impl ArmSearch<'_, '_> {
                 break;
             }
             step = (step / 2.0).max(config.step_deg);
+            reach = 1.0;
         }
     }
 
     /// Coordinate polish of all 4 at the final step with the pooled ratio.
     fn polish(&self, arm: &mut [f64; 4], config: &FitConfig) {
-        let mut best = self.score(arm, true, true);
+        let mut best = self.score(arm, true, true, false);
         for _ in 0..config.polish_rounds {
             let mut improved = false;
             for d in 0..4 {
@@ -149,7 +160,7 @@ impl ArmSearch<'_, '_> {
                     let mut candidate = *arm;
                     let [lo, hi] = self.limits[d];
                     candidate[d] = (arm[d] + dir * config.step_deg).clamp(lo, hi);
-                    let s = self.score(&candidate, true, true);
+                    let s = self.score(&candidate, true, true, false);
                     if s > best {
                         best = s;
                         *arm = candidate;

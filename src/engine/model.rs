@@ -24,6 +24,9 @@ use super::fsutil;
 use super::pose::{self, ArmSkeleton, PARAM_COUNT, Side, TorsoPlacement};
 use super::voxel::{Grid, VoxelSet};
 
+/// A part with less than this share of its volume inside the grid cannot be judged.
+pub const MIN_INSIDE_SHARE: f64 = 0.3;
+
 pub const ARM_JSON: &str = include_str!("../../assets/models/arm.json");
 
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -302,6 +305,9 @@ pub struct MatchScorer<'a> {
     grid: Grid,
     target: &'a VoxelSet,
     samples: [Vec<DVec3>; 4],
+    /// The same parts on a lattice twice as coarse (an eighth of the samples), for the
+    /// coarse levels of a search.
+    coarse: [Vec<DVec3>; 4],
 }
 
 impl<'a> MatchScorer<'a> {
@@ -313,33 +319,49 @@ impl<'a> MatchScorer<'a> {
         target: &'a VoxelSet,
     ) -> Self {
         let samples = Part::ALL.map(|p| model.part_samples(p, grid.voxel_cm));
+        let coarse = Part::ALL.map(|p| model.part_samples(p, 2.0 * grid.voxel_cm));
         Self {
             model,
             placement,
             grid,
             target,
             samples,
+            coarse,
         }
     }
 
-    /// (matched samples, samples) of a part at a pose.
+    /// (matched samples, samples inside the grid) of a part at a pose. Samples outside the
+    /// grid are not counted either way: nothing is known there. A part mostly outside the
+    /// grid (under [`MIN_INSIDE_SHARE`] of its samples inside) counts as unmatched.
     pub fn part_counts(&self, part: Part, pose: &PartPose) -> (usize, usize) {
-        let samples = &self.samples[part as usize];
+        self.counts_of(&self.samples[part as usize], pose)
+    }
+
+    /// [`Self::part_counts`] on the coarse lattice.
+    pub fn part_counts_coarse(&self, part: Part, pose: &PartPose) -> (usize, usize) {
+        self.counts_of(&self.coarse[part as usize], pose)
+    }
+
+    fn counts_of(&self, samples: &[DVec3], pose: &PartPose) -> (usize, usize) {
         let inv = 1.0 / self.grid.voxel_cm;
         let o = DVec3::from(self.grid.origin_cm);
         let [nx, ny, nz] = self.grid.dims;
-        let mut matched = 0;
+        let (mut matched, mut inside) = (0, 0);
         for &local in samples {
             let rel = (pose.origin_cm + pose.rotation * local - o) * inv;
             if rel.x < 0.0 || rel.y < 0.0 || rel.z < 0.0 {
                 continue;
             }
             let (i, j, k) = (rel.x as usize, rel.y as usize, rel.z as usize);
-            if i < nx && j < ny && k < nz && self.target.contains(i + nx * (j + ny * k)) {
-                matched += 1;
+            if i < nx && j < ny && k < nz {
+                inside += 1;
+                matched += usize::from(self.target.contains(i + nx * (j + ny * k)));
             }
         }
-        (matched, samples.len())
+        if (inside as f64) < MIN_INSIDE_SHARE * samples.len() as f64 {
+            return (0, samples.len());
+        }
+        (matched, inside)
     }
 
     /// Per-part ratios (eq. 6) in [`Part::ALL`] order.

@@ -32,6 +32,7 @@ use serde::{Deserialize, Serialize};
 use super::calib::{CalibConfig, Correspondence};
 use super::camera::{Camera, CameraError, RadialDistortion, matrix_from_rows};
 use super::carve::CarveConfig;
+use super::filter::PoseFilterConfig;
 use super::fit::FitConfig;
 use super::fsutil::{self, FsError};
 use super::model::{ArmModel, ModelError};
@@ -161,6 +162,9 @@ pub struct Project {
     pub model: ArmModel,
     #[serde(default)]
     pub fit: FitConfig,
+    /// The AR Kalman filter of the motion parameters.
+    #[serde(default)]
+    pub filter: PoseFilterConfig,
     /// The first frame's pose, fitted by hand (or written by the studio); tracking starts here.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub initial_pose: Option<InitialPose>,
@@ -197,6 +201,7 @@ impl Project {
             carve: CarveConfig::default(),
             model: ArmModel::default(),
             fit: FitConfig::default(),
+            filter: PoseFilterConfig::default(),
             initial_pose: None,
             cameras,
         }

@@ -5,3 +5,4 @@ mod carve;
 mod fit;
 mod middlebury;
 mod studio;
+mod track;

@@ -5,10 +5,21 @@
 //! not Yule-Walker: Yule-Walker's autocovariance estimates taper the ends of a short window
 //! and bias a near-unit-root track (a smooth arm motion) towards a stable, lagging model.
 //!
+//! Bias compensation: the track is measured with white noise of known variance
+//! `sigma_w^2`, `x = y + w`. Plain least squares on `x` then fits the noisy series, not the
+//! motion: its Gram matrix is `X_y'X_y + N sigma_w^2 I`, which drags the coefficients towards
+//! a lagging average of past measurements. Since the noise is white, only the diagonal is
+//! inflated, so the fit subtracts `sigma_w^2` times the number of measured samples from each
+//! diagonal entry (bias-compensated least squares). `sigma_w = 0` is ordinary least squares.
+//! The residual variance is the motion's, `RSS_y / (N - h)` with the same correction on
+//! `x'x` and on the quadratic term: an estimate of sigma_v^2.
+//!
 //! All orders up to `h_max` are fitted on the same rows (`t = h_max .. n-1`), so their AIC
-//! values compare like with like: `AIC(h) = N ln(RSS_h / N) + 2 h`, N the number of rows.
-//! The normal equations come from the lag-product sums `m[i][k] = sum_t x_{t-i} x_{t-k}`
-//! (i, k in 0..=h_max), whose top-left blocks serve every order.
+//! values compare like with like: `AIC(h) = N ln(RSS_x / N) + 2 h`, N the number of rows,
+//! `RSS_x` the one-step residual of the measured series under the fitted model (what a
+//! wrong order costs in prediction). The normal equations come from the lag-product sums
+//! `m[i][k] = sum_t x_{t-i} x_{t-k}` (i, k in 0..=h_max), whose top-left blocks serve every
+//! order.
 
 use nalgebra::{DMatrix, linalg::Schur};
 
@@ -32,7 +43,8 @@ const SCHUR_MAX_ITER: usize = 1000;
 pub struct ArFit {
     /// `a_1 .. a_h`.
     pub coefficients: Vec<f64>,
-    /// `RSS / (N - h)`: the unbiased one-step residual variance.
+    /// Innovation variance of the motion, `RSS_y / (N - h)` (sigma_v^2; with no measurement
+    /// noise the plain unbiased residual variance).
     pub residual_variance: f64,
     /// Regression rows N.
     pub rows: usize,
@@ -49,6 +61,9 @@ impl ArFit {
 #[derive(Clone, Debug, PartialEq)]
 pub(super) struct LagMoments {
     m: DMatrix<f64>,
+    /// `measured[i]`: rows whose lag i is a measurement (carries noise), for the bias
+    /// compensation of `m[i][i]`.
+    measured: Vec<f64>,
     rows: usize,
 }
 
@@ -56,6 +71,7 @@ impl LagMoments {
     pub(super) fn new(max_order: usize) -> Self {
         Self {
             m: DMatrix::zeros(max_order + 1, max_order + 1),
+            measured: vec![0.0; max_order + 1],
             rows: 0,
         }
     }
@@ -68,20 +84,24 @@ impl LagMoments {
         self.rows
     }
 
-    /// Sums over every row of `series` that has all `max_order` lags.
+    /// Sums over every row of `series` that has all `max_order` lags; every sample counts
+    /// as measured.
     pub(super) fn from_series(series: &[f64], max_order: usize) -> Self {
+        let flags = vec![true; max_order + 1];
         let mut moments = Self::new(max_order);
         for end in max_order..series.len() {
-            moments.add_row(&series[end - max_order..=end], 1.0);
+            moments.add_row(&series[end - max_order..=end], &flags, 1.0);
         }
         moments
     }
 
     /// Adds (`sign = 1`) or removes (`sign = -1`) the row whose samples, oldest first, are
-    /// `window` (length `max_order + 1`; the last one is the regressand `x_t`).
-    pub(super) fn add_row(&mut self, window: &[f64], sign: f64) {
+    /// `window` (length `max_order + 1`; the last one is the regressand `x_t`), with
+    /// `measured` telling which samples are measurements.
+    pub(super) fn add_row(&mut self, window: &[f64], measured: &[bool], sign: f64) {
         let d = self.m.nrows();
         debug_assert_eq!(window.len(), d);
+        debug_assert_eq!(measured.len(), d);
         // Lag i of the row is window[d - 1 - i].
         for i in 0..d {
             let xi = window[d - 1 - i];
@@ -92,6 +112,9 @@ impl LagMoments {
                     self.m[(k, i)] += v;
                 }
             }
+            if measured[d - 1 - i] {
+                self.measured[i] += sign;
+            }
         }
         if sign > 0.0 {
             self.rows += 1;
@@ -100,62 +123,80 @@ impl LagMoments {
         }
     }
 
-    /// Least-squares AR(order) on the stored rows; `None` when the rows are too few or the
-    /// normal equations are singular.
-    pub(super) fn fit(&self, order: usize) -> Option<ArFit> {
+    /// Bias-compensated least-squares AR(order) on the stored rows, for measurement noise
+    /// of variance `noise_var`; `None` when the rows are too few, the compensated normal
+    /// equations are not positive definite (the motion is too small against the noise
+    /// for this order), or the solve is not finite.
+    pub(super) fn fit(&self, order: usize, noise_var: f64) -> Option<ArFit> {
         if order == 0 || order > self.max_order() || self.rows <= order {
             return None;
         }
-        let gram = self.m.view((1, 1), (order, order));
-        let rhs = self.m.view((1, 0), (order, 1));
+        let mut gram = self.m.view((1, 1), (order, order)).clone_owned();
+        for i in 0..order {
+            gram[(i, i)] -= noise_var * self.measured[i + 1];
+        }
+        let rhs = self.m.view((1, 0), (order, 1)).clone_owned();
         let mean_diag = gram.diagonal().sum() / order as f64;
         if !(mean_diag > 0.0) || !mean_diag.is_finite() {
             return None;
         }
-        let mut regularised = gram.clone_owned();
+        let mut regularised = gram;
         for i in 0..order {
             regularised[(i, i)] += RIDGE * mean_diag;
         }
-        let chol = regularised.cholesky()?;
-        let a = chol.solve(&rhs.clone_owned());
+        let a = regularised.cholesky()?.solve(&rhs);
         let coefficients: Vec<f64> = a.iter().copied().collect();
         if coefficients.iter().any(|v| !v.is_finite()) {
             return None;
         }
-        let rss = self.rss(&coefficients);
+        let signal_rss = self.rss(&coefficients, noise_var)?;
+        let measured_rss = self.rss(&coefficients, 0.0)?;
         let n = self.rows as f64;
         Some(ArFit {
-            residual_variance: rss / (self.rows - order) as f64,
+            residual_variance: signal_rss / (self.rows - order) as f64,
             rows: self.rows,
-            aic: n * (rss / n).ln() + 2.0 * order as f64,
+            aic: n * (measured_rss / n).ln() + 2.0 * order as f64,
             coefficients,
         })
     }
 
     /// The fit of smallest AIC over orders `1..=max_order`.
-    pub(super) fn fit_aic(&self, max_order: usize) -> Option<ArFit> {
+    pub(super) fn fit_aic(&self, max_order: usize, noise_var: f64) -> Option<ArFit> {
         (1..=max_order.min(self.max_order()))
-            .filter_map(|h| self.fit(h))
+            .filter_map(|h| self.fit(h, noise_var))
             .min_by(|x, y| x.aic.total_cmp(&y.aic))
     }
 
     /// Residual sum of squares of the given coefficients on the stored rows,
-    /// `x'x - 2 a' X'x + a' X'X a`, floored at [`RSS_FLOOR`] of `x'x`.
-    pub(super) fn rss(&self, a: &[f64]) -> f64 {
+    /// `x'x - 2 a' X'x + a' X'X a`, with the noise's share removed from the diagonal terms
+    /// when `noise_var > 0`; floored at [`RSS_FLOOR`] of the (compensated) `x'x`. `None`
+    /// when the compensated `x'x` is not positive (the series is all noise).
+    pub(super) fn rss(&self, a: &[f64], noise_var: f64) -> Option<f64> {
         let h = a.len().min(self.max_order());
-        let mut rss = self.m[(0, 0)];
+        let energy = self.m[(0, 0)] - noise_var * self.measured[0];
+        if !(energy > 0.0) {
+            return None;
+        }
+        let mut rss = energy;
         for i in 0..h {
             rss -= 2.0 * a[i] * self.m[(i + 1, 0)];
             for k in 0..h {
                 rss += a[i] * a[k] * self.m[(i + 1, k + 1)];
             }
+            rss -= noise_var * a[i] * a[i] * self.measured[i + 1];
         }
-        rss.max(RSS_FLOOR * self.m[(0, 0)]).max(f64::MIN_POSITIVE)
+        Some(rss.max(RSS_FLOOR * energy))
     }
 }
 
-fn check_series(series: &[f64], order: usize) -> Result<(), FilterError> {
+fn check_series(series: &[f64], order: usize, sigma_w: f64) -> Result<(), FilterError> {
     check_order(order)?;
+    if !(sigma_w >= 0.0) || !sigma_w.is_finite() {
+        return Err(FilterError::BadSigma {
+            name: "sigma_w",
+            value: sigma_w,
+        });
+    }
     if let Some(index) = series.iter().position(|v| !v.is_finite()) {
         return Err(FilterError::NonFiniteSample { index });
     }
@@ -172,18 +213,34 @@ fn check_series(series: &[f64], order: usize) -> Result<(), FilterError> {
 
 /// Least-squares AR(`order`) fit of a whole series (rows `t = order .. n-1`).
 pub fn fit_ar(series: &[f64], order: usize) -> Result<ArFit, FilterError> {
-    check_series(series, order)?;
+    fit_ar_with_noise(series, order, 0.0)
+}
+
+/// Bias-compensated least-squares AR(`order`) fit of a series measured with white noise of
+/// std `sigma_w` (same unit as the series).
+pub fn fit_ar_with_noise(series: &[f64], order: usize, sigma_w: f64) -> Result<ArFit, FilterError> {
+    check_series(series, order, sigma_w)?;
     LagMoments::from_series(series, order)
-        .fit(order)
+        .fit(order, sigma_w * sigma_w)
         .ok_or(FilterError::SingularFit { order })
 }
 
 /// The AR fit of smallest AIC over orders `1..=max_order`, all on the rows
 /// `t = max_order .. n-1`.
 pub fn select_order_aic(series: &[f64], max_order: usize) -> Result<ArFit, FilterError> {
-    check_series(series, max_order)?;
+    select_order_aic_with_noise(series, max_order, 0.0)
+}
+
+/// [`select_order_aic`] with bias-compensated fits for white measurement noise of std
+/// `sigma_w`.
+pub fn select_order_aic_with_noise(
+    series: &[f64],
+    max_order: usize,
+    sigma_w: f64,
+) -> Result<ArFit, FilterError> {
+    check_series(series, max_order, sigma_w)?;
     LagMoments::from_series(series, max_order)
-        .fit_aic(max_order)
+        .fit_aic(max_order, sigma_w * sigma_w)
         .ok_or(FilterError::SingularFit { order: max_order })
 }
 

@@ -86,8 +86,9 @@ pub struct FitConfig {
 }
 
 impl Default for FitConfig {
-    /// - order: AIC over 1..=4; 4 lags (133 ms at 30 fps) hold a sinusoid (AR(2)) plus a
-    ///   drift, more lags add variance without predicting better through a gap;
+    /// - order: AIC over 1..=3; 3 lags hold a sinusoid (AR(2)) plus a drift; more lags add
+    ///   variance without predicting better through a gap (on the studio demo, allowing 4
+    ///   raised the wrist error through the occlusion by a fifth);
     /// - warm-up: 30 frames (1 s at 30 fps), over 7 regression rows per coefficient at h = 4;
     ///   a constant-velocity model meanwhile, since an arm in motion keeps moving;
     /// - refit every 5 frames: the fit itself costs a few microseconds (the lag products are
@@ -99,7 +100,7 @@ impl Default for FitConfig {
     ///   and any root outside it makes the prediction through a gap grow without bound.
     fn default() -> Self {
         Self {
-            order: Order::Aic { max: 4 },
+            order: Order::Aic { max: 3 },
             warmup_frames: 30,
             warmup_model: WarmupModel::ConstantVelocity,
             refit_every: 5,
@@ -116,9 +117,9 @@ impl Default for FitConfig {
 pub enum SigmaV {
     /// The user's sigma_v in degrees.
     Fixed(f64),
-    /// From the residuals of the fit on the track: the residual variance minus the share of
-    /// the measurement noise, `sigma_w^2 (1 + sum a_i^2)` (the track holds measurements, so
-    /// its one-step residual is `v_j + w_j - sum a_i w_{j-i}`), and at least `min_deg`.
+    /// From the residuals of the (bias-compensated) fit on the track: the motion's
+    /// innovation variance, the residual variance with the measurement noise's share
+    /// removed (see [`super::ar`]), and at least `min_deg`.
     FromResiduals {
         /// sigma_v of the warm-up model.
         warmup_deg: f64,
@@ -128,13 +129,14 @@ pub enum SigmaV {
 }
 
 impl Default for SigmaV {
-    /// Warm-up 1 deg: a constant-velocity model misses by the acceleration times the frame
-    /// time squared, about 900 deg/s^2 / (30 fps)^2 = 1 deg for a brisk arm motion.
-    /// Floor 0.2 deg: an arm that holds still still sways that much from frame to frame.
+    /// Warm-up 3 deg: a constant-velocity model misses by the acceleration times the frame
+    /// time squared; a brisk gesture reverses 300 deg/s within 0.2 s, 3000 deg/s^2 /
+    /// (30 fps)^2 = 3 deg. Floor 3 deg as well: a fit on a calm stretch leaves tiny residuals,
+    /// and a filter that trusted them would lag far behind when the arm starts to move.
     fn default() -> Self {
         SigmaV::FromResiduals {
-            warmup_deg: 1.0,
-            min_deg: 0.2,
+            warmup_deg: 3.0,
+            min_deg: 3.0,
         }
     }
 }
@@ -154,8 +156,9 @@ pub struct ArKalmanConfig {
 
 impl Default for ArKalmanConfig {
     /// - coefficients fitted on the track ([`FitConfig::default`]), sigma_v from the fit;
-    /// - sigma_w 2 deg: a 1 cm voxel seen at the 30 cm length of an upper arm is
-    ///   atan(1/30) = 1.9 deg; replace it by the value measured on a studio run;
+    /// - sigma_w 1 deg: the fit places a part to about a voxel at its far end; 1 cm at the
+    ///   56 cm from shoulder to wrist is 1 deg (the quantisation of the default 1 deg search
+    ///   step adds 1/sqrt(12) of that); replace it by the value measured on a studio run;
     /// - prior level std 180 deg: uninformative over every joint range of
     ///   [`crate::engine::pose::DEFAULT_LIMITS_DEG`]; lag std 10 deg: an arm at 300 deg/s
     ///   moves 10 deg per frame at 30 fps.
@@ -163,7 +166,7 @@ impl Default for ArKalmanConfig {
         Self {
             coefficients: Coefficients::Fitted(FitConfig::default()),
             sigma_v: SigmaV::default(),
-            sigma_w_deg: 2.0,
+            sigma_w_deg: 1.0,
             initial_level_std_deg: 180.0,
             initial_lag_std_deg: 10.0,
         }
@@ -186,10 +189,7 @@ impl ArKalmanConfig {
     pub fn state_dim(&self) -> usize {
         match &self.coefficients {
             Coefficients::Fixed(a) => a.len(),
-            Coefficients::Fitted(fit) => fit
-                .order
-                .max()
-                .max(fit.warmup_model.coefficients().len()),
+            Coefficients::Fitted(fit) => fit.order.max().max(fit.warmup_model.coefficients().len()),
         }
     }
 

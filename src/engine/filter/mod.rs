@@ -24,8 +24,9 @@
 //!   unknown level shared by all lags plus a small independent spread. The first measurement
 //!   therefore sets the whole state to about itself; no special first-frame code is needed.
 //! - AR coefficients are fixed by the user or fitted by conditional least squares (not
-//!   Yule-Walker) on the parameter's track so far, see [`ar`]. The track is the measurement
-//!   on measured frames and the prediction on skipped ones, so it stays evenly sampled.
+//!   Yule-Walker), bias-compensated for the known sigma_w, on the parameter's track so far,
+//!   see [`ar`]. The track is the measurement on measured frames and the prediction on
+//!   skipped ones, so it stays evenly sampled.
 //!   Until the warm-up is over the filter runs a constant-velocity (`a = (2, -1)`) or
 //!   random-walk (`a = (1)`) model; see [`FitConfig`].
 //! - The state always holds `max(h_max, warm-up order)` lags; coefficients past the current
@@ -45,10 +46,12 @@ mod window;
 #[cfg(test)]
 mod tests;
 
-pub use ar::{ArFit, fit_ar, max_root_modulus, select_order_aic, shrink_roots};
+pub use ar::{
+    ArFit, fit_ar, fit_ar_with_noise, max_root_modulus, select_order_aic,
+    select_order_aic_with_noise, shrink_roots,
+};
 pub use config::{
-    ArKalmanConfig, Coefficients, FitConfig, MAX_ORDER, Order, SigmaV, UnstablePolicy,
-    WarmupModel,
+    ArKalmanConfig, Coefficients, FitConfig, MAX_ORDER, Order, SigmaV, UnstablePolicy, WarmupModel,
 };
 pub use kalman::{ArKalman, FitOutcome};
 pub use pose_filter::{FilterStep, PoseFilter, PoseFilterConfig, estimate_sigma_w_pose};

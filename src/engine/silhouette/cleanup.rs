@@ -123,9 +123,10 @@ fn bounding_box(bytes: &[u8], width: usize, height: usize) -> Option<Rect> {
     Some(Rect { x0, y0, x1, y1 })
 }
 
-/// A run of on-pixels `[x0, x1)` in one row.
+/// A run of on-pixels `[x0, x1)` in row `y`.
 #[derive(Clone, Copy, Debug)]
 struct Run {
+    y: u32,
     x0: u32,
     x1: u32,
 }
@@ -147,6 +148,7 @@ fn drop_small_blobs(bytes: &mut [u8], w: usize, h: usize, min_area_px: u32) {
             let len = row[x0..].iter().position(|&v| v == 0).unwrap_or(w - x0);
             x = x0 + len;
             runs.push(Run {
+                y: y as u32,
                 x0: x0 as u32,
                 x1: x as u32,
             });
@@ -159,7 +161,7 @@ fn drop_small_blobs(bytes: &mut [u8], w: usize, h: usize, min_area_px: u32) {
         let above = row_starts[y - 1]..row_starts[y];
         let mut first = above.start;
         for cur in row_starts[y]..row_starts[y + 1] {
-            let Run { x0, x1 } = runs[cur];
+            let Run { x0, x1, .. } = runs[cur];
             // Runs above that end left of x0 - 1 touch no later run of this row either.
             while first < above.end && runs[first].x1 < x0 {
                 first += 1;
@@ -172,17 +174,13 @@ fn drop_small_blobs(bytes: &mut [u8], w: usize, h: usize, min_area_px: u32) {
         }
     }
     let mut area = vec![0u32; runs.len()];
-    for i in 0..runs.len() {
-        let root = find(&mut parent, i as u32) as usize;
-        area[root] += runs[i].x1 - runs[i].x0;
+    for (i, run) in runs.iter().enumerate() {
+        area[find(&mut parent, i as u32) as usize] += run.x1 - run.x0;
     }
-    for y in 0..h {
-        for i in row_starts[y]..row_starts[y + 1] {
-            let root = find(&mut parent, i as u32) as usize;
-            if area[root] < min_area_px {
-                let Run { x0, x1 } = runs[i];
-                bytes[y * w + x0 as usize..y * w + x1 as usize].fill(0);
-            }
+    for (i, run) in runs.iter().enumerate() {
+        if area[find(&mut parent, i as u32) as usize] < min_area_px {
+            let start = run.y as usize * w;
+            bytes[start + run.x0 as usize..start + run.x1 as usize].fill(0);
         }
     }
 }
@@ -288,7 +286,9 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(8);
         for (w, h) in [(41u32, 29u32), (1, 12), (12, 1), (64, 48)] {
             for density in [0.2, 0.45, 0.6] {
-                let bytes: Vec<u8> = (0..w * h).map(|_| u8::from(rng.random_bool(density))).collect();
+                let bytes: Vec<u8> = (0..w * h)
+                    .map(|_| u8::from(rng.random_bool(density)))
+                    .collect();
                 let mut fast = bytes.clone();
                 drop_small_blobs(&mut fast, w as usize, h as usize, 6);
                 let Some(gray) = GrayImage::from_raw(w, h, bytes) else {
@@ -299,7 +299,11 @@ mod tests {
                 for &l in labels.as_raw() {
                     areas[l as usize] += 1;
                 }
-                let slow: Vec<u8> = labels.as_raw().iter().map(|&l| u8::from(l != 0 && areas[l as usize] >= 6)).collect();
+                let slow: Vec<u8> = labels
+                    .as_raw()
+                    .iter()
+                    .map(|&l| u8::from(l != 0 && areas[l as usize] >= 6))
+                    .collect();
                 assert_eq!(fast, slow, "{w} x {h}, density {density}");
             }
         }
@@ -311,7 +315,10 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         let (w, h) = (60usize, 40usize);
         for radius_px in [1u8, 2, 3] {
-            let config = CleanupConfig { radius_px, min_area_px: 5 };
+            let config = CleanupConfig {
+                radius_px,
+                min_area_px: 5,
+            };
             let bytes: Vec<u8> = (0..w * h)
                 .map(|i| {
                     let (x, y) = (i % w, i / w);

@@ -97,10 +97,12 @@ impl Default for SkinKey {
     /// pulled back: Cb <= 122 and Cr >= 137 keep 6 and 9 levels away from neutral, where any
     /// dim, slightly warm object lands (dark hair, brown wood or cardboard, shadows). Chroma
     /// of a diffuse surface shrinks towards neutral in proportion to its brightness, so the
-    /// luma floor goes with it: skin (Cr - 128 ~ 0.19 Y) reaches Cr 137 at Y ~ 47, hence
+    /// luma floor goes with it: light skin (Cr - 128 ~ 0.19 Y) reaches Cr 137 at Y ~ 47, hence
     /// `y_min = 48`; dark hair (Y below ~30 even in full light) stays out too, and skin lit
-    /// by the ambient light alone (Y ~ 60 at the usual 0.4 ambient) stays in. The blue
+    /// by the ambient light alone (Y ~ 60, Cr ~ 140 at the usual 0.4 ambient) stays in. The blue
     /// backdrop (Cb > 150, Cr < 120) and green or grey clothes (Cr < 130) are far outside.
+    /// Very dark skin in dim light can fall under the luma floor: lower `y_min` and `cr_min`
+    /// for that camera.
     fn default() -> Self {
         Self {
             y_min: 48.0,

@@ -98,7 +98,8 @@ pub struct SilhouetteMasks {
 }
 
 /// The silhouette cutter of one camera: a config and, for the modes that need it, the
-/// background image.
+/// background image. `Sync`: cut the cameras of a frame in parallel (`par_iter`), each call
+/// also runs its per-pixel pass over bands of rows in parallel.
 #[derive(Clone, Debug)]
 pub struct SilhouetteCutter {
     config: SilhouetteConfig,
@@ -149,8 +150,9 @@ impl SilhouetteCutter {
         let (w, h) = (image.width() as usize, image.height() as usize);
         let (fg, skin) = pass::both(image.as_raw(), background.as_raw(), w, h, diff, self.skin);
         let (fg, mut skin) = rayon::join(|| self.clean(fg, image), || self.clean(skin, image));
+        // Both are 0/1 bytes.
         for (s, &f) in skin.iter_mut().zip(&fg) {
-            *s = u8::from(*s != 0 && f != 0);
+            *s &= f;
         }
         Ok(SilhouetteMasks {
             foreground: to_mask(image, fg)?,
@@ -212,7 +214,7 @@ impl SilhouetteCutter {
     }
 }
 
-/// Non-empty and small enough for the mask code (`connected_components` takes < 2^32 px).
+/// Non-empty, and under 2^32 px (the blob labelling keeps run coordinates in u32).
 fn check_image(image: &RgbImage, what: &'static str) -> Result<(), SilhouetteError> {
     let (width, height) = image.dimensions();
     if width == 0 || height == 0 {

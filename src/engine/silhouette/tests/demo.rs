@@ -62,23 +62,35 @@ fn demo_report() {
             return;
         };
         for (camera, (cutter, image)) in CAMERAS.iter().zip(&cams) {
-            let skin_key = cutter.clone();
-            let skin_key = SilhouetteCutter::new(
-                SilhouetteConfig {
-                    mode: SilhouetteMode::Skin,
-                    ..*skin_key.config()
-                },
-                None,
-            );
-            let (Ok(masks), Ok(threshold), Ok(Ok(skin))) = (
+            let with = |mode, cleanup| {
+                let config = SilhouetteConfig {
+                    mode,
+                    cleanup,
+                    ..SilhouetteConfig::default()
+                };
+                SilhouetteCutter::new(config, cutter.background().cloned())
+                    .and_then(|c| c.mask(image))
+                    .map(|m| m.count())
+            };
+            let (Ok(masks), Ok(threshold), Ok(skin), Ok(raw_skin), Ok(raw_fg), Ok(raw_both)) = (
                 cutter.masks(image),
                 cutter.threshold_levels(image),
-                skin_key.map(|c| c.mask(image)),
+                SilhouetteCutter::new(
+                    SilhouetteConfig {
+                        mode: SilhouetteMode::Skin,
+                        ..SilhouetteConfig::default()
+                    },
+                    None,
+                )
+                .and_then(|c| c.mask(image)),
+                with(SilhouetteMode::Skin, NO_CLEANUP),
+                with(SilhouetteMode::Difference, NO_CLEANUP),
+                with(SilhouetteMode::SkinAndForeground, NO_CLEANUP),
             ) else {
                 panic!("{camera}")
             };
             println!(
-                "{frame} {camera:12} threshold {threshold:5.2} levels: skin key {:6} px, foreground {:6} px, skin AND foreground {:6} px",
+                "{frame} {camera:12} threshold {threshold:5.2}: skin key {:6} px, foreground {:6} px, skin AND fg {:6} px (raw: {raw_skin:6}, {raw_fg:6}, {raw_both:6})",
                 skin.count(),
                 masks.foreground.count(),
                 masks.skin.count()
@@ -145,7 +157,7 @@ fn timing_report() {
                 };
             });
         });
-        println!("  {name:52} {seq:6.2} ms (images in turn)  {par:6.2} ms (images in parallel)");
+        println!("  {name:56} {seq:6.2} ms (images in turn)  {par:6.2} ms (images in parallel)");
     };
     report("masks() fg + skin, no clean-up", &raw, true);
     report(
@@ -158,7 +170,7 @@ fn timing_report() {
     let Some(r1) = demo("frame_000040", imageproc_r1) else {
         return;
     };
-    report("mask() skin AND fg, radius 1 only (fast path)", &r1, false);
+    report("mask() skin AND fg, radius 1 only (fast 3x3)", &r1, false);
     let r1_area = SilhouetteConfig {
         cleanup: CleanupConfig {
             radius_px: 0,
@@ -170,7 +182,7 @@ fn timing_report() {
         return;
     };
     report(
-        "mask() skin AND fg, area 50 only (imageproc CC)",
+        "mask() skin AND fg, area 50 only (run labelling)",
         &area,
         false,
     );
@@ -181,87 +193,83 @@ fn timing_report() {
         return;
     };
     let fg = masks.foreground;
-    let one = |name: &str, f: &dyn Fn()| println!("  {name:52} {:6.3} ms", median_ms(RUNS, f));
-    one("noise estimate (Auto threshold), 1 image", &|| {
-        let _ = cutter.threshold_levels(image);
-    });
-    one("fast 3x3 open + close, 1 mask", &|| {
-        let _ = clean_up(
-            &fg,
-            &CleanupConfig {
-                radius_px: 1,
-                min_area_px: 0,
-            },
-        );
-    });
-    one("imageproc open + close r 1 (LInf), 1 mask", &|| {
-        if let Some(g) = image::GrayImage::from_raw(640, 480, fg.bytes().to_vec()) {
-            use imageproc::distance_transform::Norm;
-            let _ = imageproc::morphology::close(
-                &imageproc::morphology::open(&g, Norm::LInf, 1),
-                Norm::LInf,
-                1,
-            );
-        }
-    });
-    one("imageproc open + close r 2 (LInf), 1 mask", &|| {
-        let _ = clean_up(
-            &fg,
-            &CleanupConfig {
-                radius_px: 2,
-                min_area_px: 0,
-            },
-        );
-    });
-    one("imageproc connected components + area, 1 mask", &|| {
-        let _ = clean_up(
-            &fg,
-            &CleanupConfig {
-                radius_px: 0,
-                min_area_px: 50,
-            },
-        );
-    });
-    one("Mask::from_bytes (tile map), 1 mask", &|| {
-        let _ = Mask::from_bytes(640, 480, fg.bytes().to_vec());
-    });
-}
-
-#[test]
-#[ignore = "scratch"]
-fn scratch_pass_timing() {
-    let Some(cams) = demo("frame_000040", SilhouetteConfig::default()) else {
-        return;
-    };
-    let (cutter, image) = &cams[0];
-    let Some(bg) = cutter.background() else {
+    let one = |name: &str, f: &dyn Fn()| println!("  {name:56} {:6.3} ms", median_ms(RUNS, f));
+    let Some(background) = cutter.background() else {
         return;
     };
     let diff = pass::DiffTest::new(DistanceMetric::Euclidean, 16.0);
     let key = pass::SkinTest::new(&SkinKey::default());
-    let pool1 = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap();
-    for (name, pool_threads) in [("1 thread", 1), ("2 threads", 2)] {
-        let run = |f: &(dyn Fn() + Sync)| {
-            if pool_threads == 1 {
-                pool1.install(|| median_ms(50, f))
-            } else {
-                median_ms(50, f)
+    one("per-pixel pass, fg + skin, 1 image", &|| {
+        let _ = pass::both(image.as_raw(), background.as_raw(), 640, 480, diff, key);
+    });
+    one("per-pixel pass, fg only, 1 image", &|| {
+        let _ = pass::difference(image.as_raw(), background.as_raw(), 640, 480, diff);
+    });
+    one("per-pixel pass, skin key only, 1 image", &|| {
+        let _ = pass::skin(image.as_raw(), 640, 480, key);
+    });
+    one("noise estimate (Auto threshold), 1 image", &|| {
+        let _ = cutter.threshold_levels(image);
+    });
+    one(
+        "clean_up r 1 (fast 3x3) + Mask::from_bytes, 1 mask",
+        &|| {
+            let _ = clean_up(
+                &fg,
+                &CleanupConfig {
+                    radius_px: 1,
+                    min_area_px: 0,
+                },
+            );
+        },
+    );
+    one(
+        "imageproc open + close r 1 (LInf, whole image), 1 mask",
+        &|| {
+            if let Some(g) = image::GrayImage::from_raw(640, 480, fg.bytes().to_vec()) {
+                use imageproc::distance_transform::Norm;
+                let _ = imageproc::morphology::close(
+                    &imageproc::morphology::open(&g, Norm::LInf, 1),
+                    Norm::LInf,
+                    1,
+                );
             }
-        };
-        println!(
-            "{name}: both {:.3} ms, diff {:.3} ms, skin {:.3} ms",
-            run(&|| {
-                let _ = pass::both(image.as_raw(), bg.as_raw(), 640, 480, diff, key);
-            }),
-            run(&|| {
-                let _ = pass::difference(image.as_raw(), bg.as_raw(), 640, 480, diff);
-            }),
-            run(&|| {
-                let _ = pass::skin(image.as_raw(), 640, 480, key);
-            })
-        );
-    }
+        },
+    );
+    one(
+        "imageproc connected_components (whole image), 1 mask",
+        &|| {
+            if let Some(g) = image::GrayImage::from_raw(640, 480, fg.bytes().to_vec()) {
+                use imageproc::region_labelling::{Connectivity, connected_components};
+                let _ = connected_components(&g, Connectivity::Eight, image::Luma([0u8]));
+            }
+        },
+    );
+    one(
+        "clean_up r 2 (imageproc, cropped) + from_bytes, 1 mask",
+        &|| {
+            let _ = clean_up(
+                &fg,
+                &CleanupConfig {
+                    radius_px: 2,
+                    min_area_px: 0,
+                },
+            );
+        },
+    );
+    one(
+        "clean_up area 50 (run labelling) + from_bytes, 1 mask",
+        &|| {
+            let _ = clean_up(
+                &fg,
+                &CleanupConfig {
+                    radius_px: 0,
+                    min_area_px: 50,
+                },
+            );
+        },
+    );
+    one("Mask::from_bytes (tile map), 1 mask", &|| {
+        let _ = Mask::from_bytes(640, 480, fg.bytes().to_vec());
+    });
 }

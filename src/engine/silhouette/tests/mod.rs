@@ -196,8 +196,8 @@ fn skin_key_separates_the_studio_materials_at_every_light_level() {
 }
 
 /// Difference sigma = sqrt(2 (2^2 + 1/12)) = 2.86 levels (two exposures, each with 2 levels
-/// of noise and the 8-bit rounding), with 23 % of the pixels foreground. 7 200 sampled
-/// channel differences give the MAD a standard error ~1.5 %, the bin interpolation a bias of
+/// of noise and the 8-bit rounding), with 23 % of the pixels foreground. 3 840 sampled
+/// channel differences (every 16th row) give the MAD a standard error ~2 %, the bin interpolation a bias of
 /// a few %: 10 % is a safe bound.
 #[test]
 fn noise_estimate_ignores_the_foreground() {

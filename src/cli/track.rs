@@ -1,0 +1,175 @@
+//! `voxarm track PROJECT`: silhouettes -> carve -> fit -> filter over the whole sequence, with
+//! the Kalman filter on, off or both; compared with `truth.json` when the project has one.
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+use anyhow::Context;
+use serde_json::json;
+
+use super::Outcome;
+use crate::engine::fsutil;
+use crate::engine::pipeline::FramePipeline;
+use crate::engine::project::Project;
+use crate::engine::studio::truth::Truth;
+use crate::engine::track::{self, TrackRun, export, metrics};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum KalmanMode {
+    On,
+    Off,
+    Both,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The project file (calibrated, with an initial pose).
+    pub project: PathBuf,
+    /// Run with the AR Kalman filter on, off, or both (same carved volumes).
+    #[arg(long, default_value = "both")]
+    pub kalman: KalmanMode,
+    /// Write the poses: `.csv` (per frame), `.json` (every run) or `.bvh` (Blender). With two
+    /// runs, the filter-off run goes to `NAME_kalman_off.EXT`.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write the per-frame summary CSV (frame, ratios, low-match, prediction used).
+    #[arg(long)]
+    pub summary: Option<PathBuf>,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn with_suffix(path: &Path, suffix: &str) -> PathBuf {
+    let stem = path.file_stem().unwrap_or_default().to_string_lossy();
+    let ext = path
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    path.with_file_name(format!("{stem}{suffix}{ext}"))
+}
+
+fn write_outputs(args: &Args, project: &Project, runs: &[TrackRun]) -> anyhow::Result<()> {
+    let Some(path) = &args.out else {
+        return Ok(());
+    };
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_lowercase())
+        .unwrap_or_default();
+    if ext == "json" {
+        let text = serde_json::to_string_pretty(runs)?;
+        fsutil::write_atomic(path, text.as_bytes())?;
+        return Ok(());
+    }
+    let initial = project.initial_pose.context("no initial pose")?;
+    for run in runs {
+        let target = if run.kalman || runs.len() == 1 {
+            path.clone()
+        } else {
+            with_suffix(path, "_kalman_off")
+        };
+        let text = match ext.as_str() {
+            "csv" => export::csv(run),
+            "bvh" => export::bvh(
+                run,
+                &project.model,
+                &initial.placement,
+                project.fps.unwrap_or(30.0),
+            )
+            .write(),
+            _ => anyhow::bail!(
+                "--out {}: use a .csv, .json or .bvh file name",
+                path.display()
+            ),
+        };
+        fsutil::write_atomic(&target, text.as_bytes())?;
+    }
+    Ok(())
+}
+
+pub fn run(args: &Args) -> anyhow::Result<Outcome> {
+    let project = Project::load(&args.project)?;
+    let filter = project.filter.clone();
+    let pipeline = FramePipeline::new(project, &args.project)?;
+    let modes: &[bool] = match args.kalman {
+        KalmanMode::On => &[true],
+        KalmanMode::Off => &[false],
+        KalmanMode::Both => &[true, false],
+    };
+    let show = !args.json;
+    let progress = |done: usize, total: usize| {
+        if show && (done.is_multiple_of(10) || done == total) {
+            eprint!("\rtracking {done}/{total} frames");
+            let _ = std::io::stderr().flush();
+        }
+    };
+    let runs = track::track(
+        &pipeline,
+        &filter,
+        modes,
+        &progress,
+        &AtomicBool::new(false),
+    )?;
+    if show {
+        eprintln!();
+    }
+    write_outputs(args, &pipeline.project, &runs)?;
+    if let Some(path) = &args.summary {
+        let run = &runs[0];
+        fsutil::write_atomic(path, export::summary_csv(run).as_bytes())?;
+    }
+    let truth = Truth::load(&Project::resolve(&args.project, Path::new("truth.json"))).ok();
+    let shared = metrics::shared_low_match(&runs);
+    let mut text = String::new();
+    let mut runs_json = Vec::new();
+    for run in &runs {
+        let label = if run.kalman {
+            "Kalman on "
+        } else {
+            "Kalman off"
+        };
+        let low = run.frames.iter().skip(1).filter(|f| f.low_match).count();
+        let mut entry = json!({
+            "kalman": run.kalman,
+            "frames": run.frames.len(),
+            "low_match_frames": low,
+            "ms_per_frame": run.ms_per_frame(),
+            "fit_ms": run.fit_ms,
+            "filter_ms": run.filter_ms,
+            "pipeline_ms": run.pipeline_ms,
+        });
+        text += &format!(
+            "{label}: {} frames, {low} low-match, {:.2} ms per frame (fit {:.2}, filter {:.3})\n",
+            run.frames.len(),
+            run.ms_per_frame(),
+            run.fit_ms,
+            run.filter_ms
+        );
+        if let Some(truth) = &truth {
+            let m = metrics::evaluate(run, truth, &shared);
+            text += &format!(
+                "  vs truth: elbow {:.2} cm mean / {:.2} max, wrist {:.2} cm mean / {:.2} max, angle RMSE {:.2} deg ({:.2} all), wrist on low-match frames {:.2} cm\n",
+                m.elbow_err_cm.mean,
+                m.elbow_err_cm.max,
+                m.wrist_err_cm.mean,
+                m.wrist_err_cm.max,
+                m.angle_rmse_deg,
+                m.angle_rmse_all_deg,
+                m.low_match_wrist_err_cm
+            );
+            entry["elbow_err_cm"] = json!(m.elbow_err_cm);
+            entry["wrist_err_cm"] = json!(m.wrist_err_cm);
+            entry["angle_rmse_deg"] = json!(m.angle_rmse_deg);
+            entry["angle_rmse_all_deg"] = json!(m.angle_rmse_all_deg);
+            entry["low_match_wrist_err_cm"] = json!(m.low_match_wrist_err_cm);
+        }
+        runs_json.push(entry);
+    }
+    Ok(Outcome {
+        json: json!({ "runs": runs_json, "shared_low_match_frames": shared }),
+        text,
+        exit_code: 0,
+    })
+}

@@ -1,0 +1,196 @@
+//! Test 3: the AR fit, the AIC order choice and the stability guard.
+
+use approx::assert_relative_eq;
+
+use super::*;
+
+/// Asymptotic standard error of the least-squares AR(2) coefficients: the covariance of
+/// (a1, a2) is `sigma^2 Gamma^-1 / N`, whose diagonal for AR(2) is `(1 - a2^2) / N`.
+#[test]
+fn ar2_fit_recovers_the_coefficients() {
+    let a = [1.5, -0.7];
+    let n = 20_000;
+    let se = ((1.0 - a[1] * a[1]) / n as f64).sqrt();
+    for seed in 0..3 {
+        let series = ar_series(&a, 1.0, n, seed);
+        let fit = fit_ar(&series, 2).unwrap();
+        for i in 0..2 {
+            assert!(
+                (fit.coefficients[i] - a[i]).abs() < 4.0 * se,
+                "seed {seed}: a{} = {} vs {} (4 SE = {})",
+                i + 1,
+                fit.coefficients[i],
+                a[i],
+                4.0 * se
+            );
+        }
+        // Var of a sample variance of Gaussian residuals: 2 sigma^4 / N.
+        let var_se = (2.0 / n as f64).sqrt();
+        assert!((fit.residual_variance - 1.0).abs() < 4.0 * var_se);
+        assert_eq!(fit.rows, n - 2);
+    }
+}
+
+/// AIC overfits with an asymptotic probability of about 0.27 for four spare orders
+/// (Shibata 1976: 0.29 with infinitely many) and, with coefficients this far from 0,
+/// essentially never underfits at N = 1000. So about 14.6 of 20 seeds pick the true order,
+/// with a binomial sd of 2: 11 is about 2 sd below.
+#[test]
+fn aic_picks_the_true_order_for_most_seeds() {
+    const SEEDS: u64 = 20;
+    const MIN_HITS: usize = 11;
+    for (a, true_order) in [(vec![1.5, -0.7], 2), (vec![0.8], 1)] {
+        let mut hits = 0;
+        for seed in 0..SEEDS {
+            let series = ar_series(&a, 1.0, 1000, 100 + seed);
+            let fit = select_order_aic(&series, true_order + 4).unwrap();
+            assert!(
+                fit.order() >= true_order,
+                "AR({true_order}) seed {seed}: underfit to {}",
+                fit.order()
+            );
+            if fit.order() == true_order {
+                hits += 1;
+            }
+        }
+        assert!(
+            hits >= MIN_HITS,
+            "AR({true_order}): AIC picked it for {hits} of {SEEDS} seeds"
+        );
+    }
+}
+
+/// A noise-free sinusoid is exactly AR(2) with `a = (2 cos w, -1)`:
+/// `sin(w(t+1)) + sin(w(t-1)) = 2 cos w sin(wt)`. Higher orders fit it exactly too; the
+/// round-off floor on RSS makes AIC keep the smallest exact order.
+#[test]
+fn a_pure_sinusoid_fits_ar2_exactly() {
+    let w = 0.2_f64;
+    let series: Vec<f64> = (0..200).map(|t| 30.0 * (w * t as f64).sin()).collect();
+    let fit = select_order_aic(&series, 4).unwrap();
+    assert_eq!(fit.order(), 2);
+    assert_relative_eq!(fit.coefficients[0], 2.0 * w.cos(), epsilon = 1e-6);
+    assert_relative_eq!(fit.coefficients[1], -1.0, epsilon = 1e-6);
+}
+
+#[test]
+fn max_root_modulus_of_known_polynomials() {
+    // AR(1): the root is a1.
+    assert_relative_eq!(max_root_modulus(&[-0.7]).unwrap(), 0.7, epsilon = 1e-15);
+    // Complex pair r e^{+-i theta}: z^2 - 2 r cos(theta) z + r^2, so a = (2 r cos, -r^2).
+    let (r, theta) = (0.9_f64, 0.4_f64);
+    let a = [2.0 * r * theta.cos(), -r * r];
+    assert_relative_eq!(max_root_modulus(&a).unwrap(), r, epsilon = 1e-12);
+    // (z - 0.5)(z + 0.4)(z - 0.9) = z^3 - z^2 - 0.11 z + 0.18, so a = (1, 0.11, -0.18).
+    assert_relative_eq!(
+        max_root_modulus(&[1.0, 0.11, -0.18]).unwrap(),
+        0.9,
+        epsilon = 1e-12
+    );
+    assert_eq!(max_root_modulus(&[]), None);
+    assert_eq!(max_root_modulus(&[f64::NAN, 0.1]), None);
+}
+
+/// Roots 1.2 e^{+-0.5 i}: shrinking onto the unit circle scales them by 1/1.2, so
+/// `a = (2.4 cos 0.5, -1.44)` becomes `(2 cos 0.5, -1)`.
+#[test]
+fn shrink_moves_the_roots_onto_the_limit() {
+    let a = [2.4 * 0.5_f64.cos(), -1.44];
+    let shrunk = shrink_roots(&a, 1.0).unwrap();
+    assert_relative_eq!(shrunk[0], 2.0 * 0.5_f64.cos(), epsilon = 1e-12);
+    assert_relative_eq!(shrunk[1], -1.0, epsilon = 1e-12);
+    assert_relative_eq!(max_root_modulus(&shrunk).unwrap(), 1.0, epsilon = 1e-9);
+    // Already inside: unchanged.
+    assert_eq!(shrink_roots(&[0.5, 0.2], 1.0).unwrap(), vec![0.5, 0.2]);
+}
+
+fn explosive_config(unstable: UnstablePolicy) -> ArKalmanConfig {
+    ArKalmanConfig {
+        coefficients: Coefficients::Fitted(FitConfig {
+            order: Order::Fixed(2),
+            warmup_frames: 20,
+            unstable,
+            ..FitConfig::default()
+        }),
+        sigma_w_deg: 0.5,
+        ..ArKalmanConfig::default()
+    }
+}
+
+/// A growing oscillation `1.1^t cos(0.3 t)` is exactly AR(2) with roots of modulus 1.1.
+fn explosive_track(n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|t| 5.0 * 1.1_f64.powi(t as i32) * (0.3 * t as f64).cos())
+        .collect()
+}
+
+#[test]
+fn an_explosive_fit_is_shrunk_onto_the_unit_circle() {
+    let mut kf = ArKalman::new(explosive_config(UnstablePolicy::Shrink)).unwrap();
+    for y in explosive_track(20) {
+        kf.update(y).unwrap();
+    }
+    let Some(FitOutcome::Shrunk { order, modulus }) = kf.last_fit() else {
+        panic!("expected a shrunk fit, got {:?}", kf.last_fit());
+    };
+    assert_eq!(order, 2);
+    assert_relative_eq!(modulus, 1.1, epsilon = 1e-6);
+    assert!(max_root_modulus(kf.coefficients()).unwrap() <= 1.0 + 1e-9);
+    // Shrinking by 1/1.1 gives the undamped oscillation a = (2 cos 0.3, -1).
+    assert_relative_eq!(kf.coefficients()[0], 2.0 * 0.3_f64.cos(), epsilon = 1e-6);
+    assert_relative_eq!(kf.coefficients()[1], -1.0, epsilon = 1e-6);
+    // Predictions through a long gap stay bounded (an undamped oscillation).
+    let bound = kf.state().amax() * 10.0;
+    for _ in 0..200 {
+        kf.skip();
+        assert!(kf.estimate().abs() < bound);
+    }
+}
+
+#[test]
+fn an_explosive_fit_can_be_rejected() {
+    let mut kf = ArKalman::new(explosive_config(UnstablePolicy::KeepPrevious)).unwrap();
+    for y in explosive_track(20) {
+        kf.update(y).unwrap();
+    }
+    assert!(matches!(
+        kf.last_fit(),
+        Some(FitOutcome::Rejected { order: 2, .. })
+    ));
+    assert!(kf.is_warming_up());
+    assert_eq!(
+        kf.coefficients(),
+        WarmupModel::ConstantVelocity.coefficients()
+    );
+}
+
+/// A parameter that never moves makes the normal equations singular: the warm-up model stays.
+#[test]
+fn a_constant_track_keeps_the_warmup_model() {
+    let mut kf = ArKalman::new(ArKalmanConfig::default()).unwrap();
+    for _ in 0..40 {
+        kf.update(0.0).unwrap();
+    }
+    assert_eq!(kf.last_fit(), Some(FitOutcome::Failed));
+    assert!(kf.is_warming_up());
+    assert!(kf.estimate().abs() < 1e-9);
+}
+
+/// The window's running lag sums must equal a fresh pass over the same frames.
+#[test]
+fn window_sums_match_a_fresh_fit() {
+    let series = ar_series(&[1.2, -0.5], 1.0, 1000, 7);
+    let mut window = super::super::window::TrackWindow::new(100, 3);
+    for &y in &series {
+        window.push(y);
+    }
+    let tail = &series[series.len() - 100..];
+    let fresh = fit_ar(tail, 3).unwrap();
+    let Some(kept) = window.moments().fit(3) else {
+        panic!("window fit failed");
+    };
+    for (x, y) in kept.coefficients.iter().zip(&fresh.coefficients) {
+        assert_relative_eq!(x, y, epsilon = 1e-9);
+    }
+    assert_eq!(kept.rows, fresh.rows);
+}

@@ -1,0 +1,222 @@
+//! Tracking results for other tools: CSV (spreadsheets), JSON, and BVH (Blender plays it).
+//!
+//! BVH uses its own convention, Y up and the character facing +Z, in centimetres: BVH
+//! `(x, y, z)` = world `(Y, Z, X)` (a right-handed relabelling). The skeleton: a root `Torso`
+//! at the waist (position + yaw), `LeftUpperArm`/`RightUpperArm` at the shoulders with the
+//! shoulder rotation `Ry(-flexion) Rx(+-abduction) Rz(+-twist)` written as BVH channels
+//! `Xrotation Zrotation Yrotation`, and `LeftForearm`/`RightForearm` at the elbows with
+//! `Xrotation` = -elbow; end sites at the wrists.
+
+use std::fmt::Write as _;
+
+use glam::DVec3;
+
+use super::{TrackFrame, TrackRun};
+use crate::engine::bvh::{Bvh, Channel, Joint};
+use crate::engine::model::ArmModel;
+use crate::engine::pose::{PARAM_NAMES, Side, TorsoPlacement};
+
+const PART_NAMES: [&str; 4] = [
+    "left_upper_arm",
+    "left_forearm",
+    "right_upper_arm",
+    "right_forearm",
+];
+const JOINT_NAMES: [&str; 3] = ["shoulder", "elbow", "wrist"];
+
+/// One row per frame: parameters, ratios, flags, joint positions.
+pub fn csv(run: &TrackRun) -> String {
+    let mut out = String::from("frame");
+    for p in PARAM_NAMES {
+        let _ = write!(out, ",{p}_deg");
+    }
+    for p in PART_NAMES {
+        let _ = write!(out, ",{p}_ratio");
+    }
+    out += ",combined_ratio,low_match,used_prediction";
+    for side in Side::BOTH {
+        for j in JOINT_NAMES {
+            for axis in ["x", "y", "z"] {
+                let _ = write!(out, ",{}_{j}_{axis}_cm", side.name());
+            }
+        }
+    }
+    out.push('\n');
+    for f in &run.frames {
+        row(&mut out, f);
+    }
+    out
+}
+
+fn row(out: &mut String, f: &TrackFrame) {
+    let _ = write!(out, "{}", f.index);
+    for v in f.params_deg {
+        let _ = write!(out, ",{v:.4}");
+    }
+    for r in f.ratios {
+        let _ = write!(out, ",{r:.4}");
+    }
+    let _ = write!(
+        out,
+        ",{:.4},{},{}",
+        f.combined,
+        u8::from(f.low_match),
+        u8::from(f.used_prediction)
+    );
+    for side in f.joints_cm {
+        for joint in side {
+            for v in joint {
+                let _ = write!(out, ",{v:.3}");
+            }
+        }
+    }
+    out.push('\n');
+}
+
+/// The per-frame summary for spreadsheets: frame, ratios, low-match, prediction used.
+pub fn summary_csv(run: &TrackRun) -> String {
+    let mut out = format!(
+        "frame,{},combined_ratio,low_match,used_prediction\n",
+        PART_NAMES.join(",")
+    );
+    for f in &run.frames {
+        let ratios: Vec<String> = f.ratios.iter().map(|r| format!("{r:.4}")).collect();
+        let _ = writeln!(
+            out,
+            "{},{},{:.4},{},{}",
+            f.index,
+            ratios.join(","),
+            f.combined,
+            u8::from(f.low_match),
+            u8::from(f.used_prediction)
+        );
+    }
+    out
+}
+
+/// World (X front, Y left, Z up) to BVH (x, y, z) = (Y, Z, X).
+pub fn to_bvh_axes(v: DVec3) -> DVec3 {
+    DVec3::new(v.y, v.z, v.x)
+}
+
+/// The run as a BVH clip at `fps`.
+pub fn bvh(run: &TrackRun, model: &ArmModel, placement: &TorsoPlacement, fps: f64) -> Bvh {
+    let rot3 = vec![Channel::Xrotation, Channel::Zrotation, Channel::Yrotation];
+    let down_upper = to_bvh_axes(DVec3::new(0.0, 0.0, -model.skeleton.upper_arm_cm));
+    let down_fore = to_bvh_axes(DVec3::new(0.0, 0.0, -model.skeleton.forearm_cm));
+    let mut joints = vec![Joint {
+        name: "Torso".into(),
+        parent: None,
+        offset: DVec3::ZERO,
+        channels: vec![
+            Channel::Xposition,
+            Channel::Yposition,
+            Channel::Zposition,
+            Channel::Yrotation,
+        ],
+        end_site: None,
+    }];
+    for side in Side::BOTH {
+        let upper = joints.len();
+        let prefix = if side == Side::Left { "Left" } else { "Right" };
+        joints.push(Joint {
+            name: format!("{prefix}UpperArm"),
+            parent: Some(0),
+            offset: to_bvh_axes(model.skeleton.shoulder_in_torso(side)),
+            channels: rot3.clone(),
+            end_site: None,
+        });
+        joints.push(Joint {
+            name: format!("{prefix}Forearm"),
+            parent: Some(upper),
+            offset: down_upper,
+            channels: vec![Channel::Xrotation],
+            end_site: Some(down_fore),
+        });
+    }
+    let root = to_bvh_axes(DVec3::from(placement.position_cm));
+    let frames = run
+        .frames
+        .iter()
+        .map(|f| {
+            let mut values = vec![root.x, root.y, root.z, placement.yaw_deg];
+            for side in Side::BOTH {
+                let o = side.offset();
+                let m = side.mirror();
+                let p = &f.params_deg;
+                // World Ry -> BVH X, world Rx -> BVH Z, world Rz -> BVH Y.
+                values.extend([-p[o], m * p[o + 1], m * p[o + 2], -p[o + 3]]);
+            }
+            values
+        })
+        .collect();
+    Bvh {
+        joints,
+        frame_time_secs: 1.0 / fps,
+        frames,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::pose::arm_in_world;
+
+    #[test]
+    fn bvh_export_reads_back_to_the_same_joints() {
+        let model = ArmModel::default();
+        let placement = TorsoPlacement {
+            position_cm: [3.0, -2.0, 1.0],
+            yaw_deg: 20.0,
+        };
+        let poses = [
+            [10.0, 20.0, -30.0, 45.0, 80.0, 10.0, 25.0, 90.0],
+            [120.0, -10.0, 40.0, 5.0, -20.0, 60.0, -45.0, 130.0],
+        ];
+        let frames = poses
+            .iter()
+            .enumerate()
+            .map(|(index, p)| TrackFrame {
+                index,
+                params_deg: *p,
+                measured_deg: *p,
+                start_deg: *p,
+                ratios: [1.0; 4],
+                combined: 1.0,
+                low_match: false,
+                used_prediction: false,
+                joints_cm: super::super::joints_of(&model, &placement, p),
+            })
+            .collect();
+        let run = TrackRun {
+            kalman: true,
+            frames,
+            fit_ms: 0.0,
+            filter_ms: 0.0,
+            pipeline_ms: 0.0,
+        };
+        let text = bvh(&run, &model, &placement, 30.0).write();
+        let back = crate::engine::bvh::parse(&text).unwrap();
+        for (i, p) in poses.iter().enumerate() {
+            let positions = back.global_positions(i);
+            let rotations = back.global_rotations(i);
+            for side in Side::BOTH {
+                let truth = arm_in_world(&model.skeleton, &placement, p, side);
+                let name = if side == Side::Left { "Left" } else { "Right" };
+                let fore = back.joint_index(&format!("{name}Forearm")).unwrap();
+                let elbow = positions[fore];
+                let wrist = positions[fore]
+                    + rotations[fore]
+                        * to_bvh_axes(DVec3::new(0.0, 0.0, -model.skeleton.forearm_cm));
+                assert!(
+                    (elbow - to_bvh_axes(truth.elbow_cm)).length() < 1e-6,
+                    "{side:?} elbow"
+                );
+                assert!(
+                    (wrist - to_bvh_axes(truth.wrist_cm)).length() < 1e-6,
+                    "{side:?} wrist"
+                );
+            }
+        }
+    }
+}

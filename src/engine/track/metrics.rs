@@ -1,0 +1,122 @@
+//! Tracking accuracy against the studio's truth.
+//!
+//! Joint errors are 3D distances (cm) between tracked and true elbows and wrists. The angle
+//! RMSE pools all 8 parameters, except that an upper arm's twist counts only in frames where
+//! that elbow is truly bent by more than [`TWIST_MIN_ELBOW_DEG`]: with a straight arm the twist
+//! turns the arm about its own axis and no image can see it. `angle_rmse_all_deg` is the plain
+//! figure over every parameter and frame. The initial (hand-fitted) frame is not counted.
+
+use glam::DVec3;
+use serde::Serialize;
+
+use super::TrackRun;
+use crate::engine::studio::truth::Truth;
+
+/// Twist is observable only with the elbow bent more than this.
+pub const TWIST_MIN_ELBOW_DEG: f64 = 20.0;
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct MeanMax {
+    pub mean: f64,
+    pub max: f64,
+}
+
+impl MeanMax {
+    fn of(values: &[f64]) -> Self {
+        if values.is_empty() {
+            return Self::default();
+        }
+        Self {
+            mean: values.iter().sum::<f64>() / values.len() as f64,
+            max: values.iter().copied().fold(0.0, f64::max),
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Metrics {
+    pub kalman: bool,
+    pub frames: usize,
+    pub elbow_err_cm: MeanMax,
+    pub wrist_err_cm: MeanMax,
+    pub angle_rmse_deg: f64,
+    pub angle_rmse_all_deg: f64,
+    /// Frames this run flagged as low-match.
+    pub low_match_frames: usize,
+    /// Mean wrist error over the shared set of low-match frames (flagged by any run).
+    pub low_match_wrist_err_cm: f64,
+}
+
+fn joint(truth: &Truth, frame: usize, name: &str) -> Option<DVec3> {
+    truth
+        .frames
+        .get(frame)
+        .and_then(|f| f.joints_cm.get(name))
+        .map(|&p| DVec3::from(p))
+}
+
+/// Metrics of a run; `low_match_set`: the frames (indices) flagged low-match by any run.
+pub fn evaluate(run: &TrackRun, truth: &Truth, low_match_set: &[usize]) -> Metrics {
+    let mut elbows = Vec::new();
+    let mut wrists = Vec::new();
+    let mut low_wrists = Vec::new();
+    let (mut sq, mut n, mut sq_all, mut n_all) = (0.0, 0usize, 0.0, 0usize);
+    for f in run.frames.iter().skip(1) {
+        let Some(t) = truth.frames.get(f.index) else {
+            continue;
+        };
+        let mut frame_wrist = Vec::new();
+        for (s, side) in ["left", "right"].iter().enumerate() {
+            if let Some(e) = joint(truth, f.index, &format!("{side}_elbow")) {
+                elbows.push((DVec3::from(f.joints_cm[s][1]) - e).length());
+            }
+            if let Some(w) = joint(truth, f.index, &format!("{side}_wrist")) {
+                let err = (DVec3::from(f.joints_cm[s][2]) - w).length();
+                wrists.push(err);
+                frame_wrist.push(err);
+            }
+        }
+        if low_match_set.contains(&f.index) {
+            low_wrists.extend(frame_wrist);
+        }
+        for i in 0..8 {
+            let d = f.params_deg[i] - t.params_deg[i];
+            sq_all += d * d;
+            n_all += 1;
+            let is_twist = i % 4 == 2;
+            let elbow_true = t.params_deg[i - i % 4 + 3];
+            if !is_twist || elbow_true > TWIST_MIN_ELBOW_DEG {
+                sq += d * d;
+                n += 1;
+            }
+        }
+    }
+    let rmse = |s: f64, n: usize| if n == 0 { 0.0 } else { (s / n as f64).sqrt() };
+    Metrics {
+        kalman: run.kalman,
+        frames: run.frames.len(),
+        elbow_err_cm: MeanMax::of(&elbows),
+        wrist_err_cm: MeanMax::of(&wrists),
+        angle_rmse_deg: rmse(sq, n),
+        angle_rmse_all_deg: rmse(sq_all, n_all),
+        low_match_frames: run.frames.iter().skip(1).filter(|f| f.low_match).count(),
+        low_match_wrist_err_cm: MeanMax::of(&low_wrists).mean,
+    }
+}
+
+/// Frames flagged low-match by any of the runs (initial frame excluded).
+pub fn shared_low_match(runs: &[TrackRun]) -> Vec<usize> {
+    let mut set: Vec<usize> = runs
+        .iter()
+        .flat_map(|r| {
+            r.frames
+                .iter()
+                .skip(1)
+                .filter(|f| f.low_match)
+                .map(|f| f.index)
+        })
+        .collect();
+    set.sort_unstable();
+    set.dedup();
+    set
+}

@@ -1,0 +1,142 @@
+//! Tracking the default studio demo end to end, against its truth.
+
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+
+use voxarm::engine::calib;
+use voxarm::engine::camera::matrix_to_rows;
+use voxarm::engine::pipeline::FramePipeline;
+use voxarm::engine::project::Project;
+use voxarm::engine::studio::truth::Truth;
+use voxarm::engine::studio::{self, StudioConfig};
+use voxarm::engine::track::{self, TrackError, metrics};
+
+fn calibrate(path: &Path) -> Project {
+    let mut project = Project::load(path).unwrap();
+    let target = project.load_target(path).unwrap();
+    for cam in &mut project.cameras {
+        let r = calib::calibrate(
+            &cam.name,
+            cam.image_size_px,
+            &target,
+            &cam.correspondences,
+            &project.calibration,
+        )
+        .unwrap();
+        cam.image_from_world = Some(matrix_to_rows(r.camera.image_from_world()));
+    }
+    project.save(path).unwrap();
+    project
+}
+
+#[test]
+fn tracking_the_default_demo_meets_the_accuracy_targets() {
+    let dir = std::env::temp_dir().join(format!("voxarm-test-track-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    studio::generate(
+        &StudioConfig::default(),
+        &dir,
+        &|_, _| {},
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    let path = dir.join("project.json");
+    let project = calibrate(&path);
+    let voxel = project.grid.voxel_cm;
+    let filter = project.filter.clone();
+    let pipeline = FramePipeline::new(project, &path).unwrap();
+    let runs = track::track(
+        &pipeline,
+        &filter,
+        &[true, false],
+        &|_, _| {},
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    let truth = Truth::load(&dir.join("truth.json")).unwrap();
+    let shared = metrics::shared_low_match(&runs);
+    let on = metrics::evaluate(&runs[0], &truth, &shared);
+    let off = metrics::evaluate(&runs[1], &truth, &shared);
+    println!("kalman on: {on:?}\nkalman off: {off:?}");
+    // The targets, in voxels: a joint within 2 (elbow) or 3 (wrist, further down the chain)
+    // voxels on average; angles within 5 deg RMS (1 voxel at the 30 cm upper arm is ~2 deg).
+    assert!(
+        on.elbow_err_cm.mean <= 2.0 * voxel,
+        "elbow {:?}",
+        on.elbow_err_cm
+    );
+    assert!(
+        on.wrist_err_cm.mean <= 3.0 * voxel,
+        "wrist {:?}",
+        on.wrist_err_cm
+    );
+    assert!(on.angle_rmse_deg <= 5.0, "angle RMSE {}", on.angle_rmse_deg);
+    // The demo's occlusion makes low-match frames, and there the filter must help.
+    let occlusion = truth
+        .disturbances
+        .iter()
+        .find(|d| d["kind"] == "occlusion")
+        .unwrap();
+    let [first, last] = [0, 1].map(|i| occlusion["frames"][i].as_u64().unwrap() as usize);
+    let flagged = shared
+        .iter()
+        .filter(|&&f| (first..=last).contains(&f))
+        .count();
+    assert!(
+        flagged * 2 >= last - first + 1,
+        "only {flagged} occluded frames flagged low-match"
+    );
+    assert!(on.low_match_wrist_err_cm < off.low_match_wrist_err_cm);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn tracking_bad_input_gives_typed_errors() {
+    let dir = std::env::temp_dir().join(format!("voxarm-test-track-bad-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let config = StudioConfig {
+        frames: 1,
+        cameras: 2,
+        width: 160,
+        height: 120,
+        ..StudioConfig::default()
+    };
+    studio::generate(&config, &dir, &|_, _| {}, &AtomicBool::new(false)).unwrap();
+    let path = dir.join("project.json");
+    let mut project = calibrate(&path);
+    let filter = project.filter.clone();
+    // One frame: nothing after the initial frame.
+    let pipeline = FramePipeline::new(project.clone(), &path).unwrap();
+    let err = track::track(
+        &pipeline,
+        &filter,
+        &[true],
+        &|_, _| {},
+        &AtomicBool::new(false),
+    )
+    .unwrap_err();
+    assert!(matches!(err, TrackError::NoFrames { .. }), "{err}");
+    // No initial pose.
+    project.initial_pose = None;
+    let pipeline = FramePipeline::new(project.clone(), &path).unwrap();
+    let err = track::track(
+        &pipeline,
+        &filter,
+        &[true],
+        &|_, _| {},
+        &AtomicBool::new(false),
+    )
+    .unwrap_err();
+    assert!(matches!(err, TrackError::NoInitialPose), "{err}");
+    // An initial pose outside the joint limits is refused when the project loads.
+    let mut text = std::fs::read_to_string(&path).unwrap();
+    let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    json["initial_pose"]["params_deg"][3] = serde_json::json!(-40.0);
+    text = serde_json::to_string(&json).unwrap();
+    let err = Project::from_json(&text, &path).unwrap_err();
+    assert!(
+        err.to_string().contains("outside the model's limits"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
