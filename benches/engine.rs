@@ -1,10 +1,18 @@
-//! Criterion benchmarks of the engine's stages (`cargo bench`).
+//! Criterion benchmarks of the engine's stages (`cargo bench`): calibration, silhouettes,
+//! carving, fitting, on a small studio render made at start-up.
+
+use std::sync::atomic::AtomicBool;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
 use voxarm::engine::calib::{self, CalibConfig, Correspondence, Method};
-use voxarm::engine::camera::RadialDistortion;
+use voxarm::engine::camera::{RadialDistortion, matrix_to_rows};
+use voxarm::engine::fit;
+use voxarm::engine::model::MatchScorer;
+use voxarm::engine::pipeline::FramePipeline;
+use voxarm::engine::project::Project;
 use voxarm::engine::rig;
+use voxarm::engine::studio::{self, StudioConfig};
 use voxarm::engine::target::Target;
 
 fn calibration(c: &mut Criterion) {
@@ -34,5 +42,48 @@ fn calibration(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, calibration);
+/// A calibrated 4-camera demo of a few frames (true matrices: the bench times the stages,
+/// not the calibration's accuracy).
+fn demo() -> (std::path::PathBuf, FramePipeline) {
+    let dir = std::env::temp_dir().join(format!("voxarm-bench-{}", std::process::id()));
+    let config = StudioConfig {
+        frames: 4,
+        ..StudioConfig::default()
+    };
+    studio::generate(&config, &dir, &|_, _| {}, &AtomicBool::new(false)).unwrap();
+    let path = dir.join("project.json");
+    let mut project = Project::load(&path).unwrap();
+    for (cam, truth) in project
+        .cameras
+        .iter_mut()
+        .zip(studio::cameras(&config).unwrap())
+    {
+        cam.image_from_world = Some(matrix_to_rows(truth.image_from_world()));
+    }
+    let pipeline = FramePipeline::new(project, &path).unwrap();
+    (dir, pipeline)
+}
+
+fn stages(c: &mut Criterion) {
+    let (dir, pipeline) = demo();
+    let images = pipeline.load_frame(2).unwrap();
+    let masks = pipeline.silhouettes(&images).unwrap();
+    let hull = pipeline.carve(&masks).unwrap();
+    c.bench_function("silhouettes_4x640x480", |b| {
+        b.iter(|| pipeline.silhouettes(&images).unwrap())
+    });
+    c.bench_function("carve_150x150x100_4cams", |b| {
+        b.iter(|| pipeline.carve(&masks).unwrap())
+    });
+    let project = &pipeline.project;
+    let initial = project.initial_pose.unwrap();
+    let target = hull.skin.as_ref().unwrap_or(&hull.set);
+    let scorer = MatchScorer::new(&project.model, initial.placement, hull.grid, target);
+    c.bench_function("fit_8dof_from_nearby", |b| {
+        b.iter(|| fit::fit(&scorer, &initial.params_deg, &project.fit));
+    });
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+criterion_group!(benches, calibration, stages);
 criterion_main!(benches);

@@ -1,7 +1,8 @@
 //! `voxarm bench PROJECT`: times each stage over many frames after a warm-up, prints medians.
 //!
-//! Frames are decoded first (decoding is its own figure), then silhouettes and carving are
-//! timed per frame on the decoded images.
+//! Frames are decoded first (decoding is its own figure), then silhouettes, carving, the fit
+//! (from the filter's prediction, as tracking does) and the filter are timed per frame on the
+//! decoded images; `frame_ms` is their sum.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -9,6 +10,9 @@ use std::time::Instant;
 use serde_json::json;
 
 use super::Outcome;
+use crate::engine::filter::PoseFilter;
+use crate::engine::fit;
+use crate::engine::model::MatchScorer;
 use crate::engine::pipeline::FramePipeline;
 use crate::engine::project::Project;
 
@@ -61,6 +65,14 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         decode.push(ms_since(t));
     }
     let (mut silhouette, mut carve, mut voxels) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut fit_ms, mut filter_ms, mut frame_ms) = (Vec::new(), Vec::new(), Vec::new());
+    // Fit and filter as tracking does: from the filter's prediction, starting at the
+    // initial pose (or the zero pose when the project has none).
+    let project = &pipeline.project;
+    let initial = project.initial_pose;
+    let placement = initial.map(|p| p.placement).unwrap_or_default();
+    let mut filter = PoseFilter::new(&project.filter)?;
+    filter.step(Some(initial.map_or([0.0; 8], |p| p.params_deg)));
     for (k, images) in frames.iter().enumerate() {
         let t = Instant::now();
         let masks = pipeline.silhouettes(images)?;
@@ -68,9 +80,23 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         let t = Instant::now();
         let hull = pipeline.carve(&masks)?;
         let c = ms_since(t);
+        let t = Instant::now();
+        let start = filter.predict();
+        let p = ms_since(t);
+        let t = Instant::now();
+        let target = hull.skin.as_ref().unwrap_or(&hull.set);
+        let scorer = MatchScorer::new(&project.model, placement, hull.grid, target);
+        let result = fit::fit(&scorer, &start, &project.fit);
+        let f = ms_since(t);
+        let t = Instant::now();
+        filter.step((!result.low_match).then_some(result.params_deg));
+        let k_ms = p + ms_since(t);
         if k >= WARM_UP_FRAMES {
             silhouette.push(s);
             carve.push(c);
+            fit_ms.push(f);
+            filter_ms.push(k_ms);
+            frame_ms.push(s + c + f + k_ms);
             voxels.push(hull.count() as f64);
         }
     }
@@ -78,12 +104,15 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     let silhouette_ms = median(&mut silhouette);
     let carve_ms = median(&mut carve);
     let voxels = median(&mut voxels);
+    let fit_ms = median(&mut fit_ms);
+    let filter_ms = median(&mut filter_ms);
+    let frame_ms = median(&mut frame_ms);
     let grid = pipeline.carver.grid();
     let cameras = pipeline.carver.cameras().len();
     let threads = rayon::current_num_threads();
     let text = format!(
         "{n} frames, {cameras} cameras, grid {:?} @ {} cm, {threads} threads (tables built in {setup_ms:.0} ms)\n\
-         median per frame: decode {decode_ms:.2} ms, silhouettes {silhouette_ms:.2} ms, carve {carve_ms:.2} ms ({voxels:.0} voxels)\n",
+         median per frame: decode {decode_ms:.2} ms, silhouettes {silhouette_ms:.2} ms, carve {carve_ms:.2} ms ({voxels:.0} voxels), fit {fit_ms:.2} ms, filter {filter_ms:.3} ms; frame (without decode) {frame_ms:.2} ms\n",
         grid.dims, grid.voxel_cm
     );
     Ok(Outcome {
@@ -92,6 +121,9 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
             "decode_ms": decode_ms,
             "silhouette_ms": silhouette_ms,
             "carve_ms": carve_ms,
+            "fit_ms": fit_ms,
+            "filter_ms": filter_ms,
+            "frame_ms": frame_ms,
             "voxels": voxels,
             "cameras": cameras,
             "threads": threads,

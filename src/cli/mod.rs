@@ -40,6 +40,7 @@ pub enum Command {
     Track(track::Args),
     /// Render the synthetic studio: a 4-camera project with exact ground truth.
     Studio(studio::Args),
+    Import(import::Args),
 }
 
 /// An on/off switch for flags like `--occlusion on`.
@@ -63,6 +64,7 @@ pub fn run(command: Command) -> i32 {
         Command::Carve(args) => report(args.json, carve::run(&args)),
         Command::Bench(args) => report(args.json, bench::run(&args)),
         Command::Track(args) => report(args.json, track::run(&args)),
+        Command::Import(args) => report(args.json, import::run(&args)),
     }
 }
 

@@ -151,11 +151,10 @@ impl LagMoments {
         }
         let signal_rss = self.rss(&coefficients, noise_var)?;
         let measured_rss = self.rss(&coefficients, 0.0)?;
-        let n = self.rows as f64;
         Some(ArFit {
             residual_variance: signal_rss / (self.rows - order) as f64,
             rows: self.rows,
-            aic: n * (measured_rss / n).ln() + 2.0 * order as f64,
+            aic: aic(measured_rss, self.rows, order),
             coefficients,
         })
     }
@@ -187,6 +186,12 @@ impl LagMoments {
         }
         Some(rss.max(RSS_FLOOR * energy))
     }
+}
+
+/// `AIC = N ln(RSS / N) + 2 h` for N rows.
+pub(super) fn aic(rss: f64, rows: usize, order: usize) -> f64 {
+    let n = rows as f64;
+    n * (rss / n).ln() + 2.0 * order as f64
 }
 
 fn check_series(series: &[f64], order: usize, sigma_w: f64) -> Result<(), FilterError> {

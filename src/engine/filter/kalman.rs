@@ -2,9 +2,10 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::ar::{ArFit, max_root_modulus, padded, shrink_roots};
-use super::config::{ArKalmanConfig, Coefficients, FitConfig, Order, SigmaV, UnstablePolicy};
+use super::ar::padded;
+use super::config::{ArKalmanConfig, Coefficients, FitConfig, SigmaV};
 use super::config::{check_coefficients, check_sigma};
+use super::refit::refit;
 use super::smooth::{ArModel, Smoothed, StatePrior, smooth};
 use super::window::TrackWindow;
 use super::{FilterError, kf};
@@ -259,48 +260,20 @@ impl ArKalman {
         let Some(fitting) = &mut self.fitting else {
             return;
         };
-        let c = fitting.config;
-        let moments = fitting.window.moments();
         let noise_var = self.config.sigma_w_deg.powi(2);
-        let fit = match c.order {
-            Order::Fixed(h) => moments.fit(h, noise_var),
-            Order::Aic { max } => moments.fit_aic(max, noise_var),
-        };
-        let Some(ArFit { coefficients, .. }) = fit else {
-            self.last_fit = Some(FitOutcome::Failed);
-            return;
-        };
-        let order = coefficients.len();
-        let Some(modulus) = max_root_modulus(&coefficients) else {
-            self.last_fit = Some(FitOutcome::Failed);
-            return;
-        };
-        let (a, outcome) = if modulus <= c.max_root_modulus {
-            (coefficients, FitOutcome::Accepted { order })
-        } else if c.unstable == UnstablePolicy::KeepPrevious {
-            self.last_fit = Some(FitOutcome::Rejected { order, modulus });
-            return;
-        } else {
-            let Some(a) = shrink_roots(&coefficients, c.max_root_modulus) else {
-                self.last_fit = Some(FitOutcome::Failed);
+        let guarded = match refit(fitting.window.moments(), &fitting.config, noise_var) {
+            Ok(g) => g,
+            Err(outcome) => {
+                self.last_fit = Some(outcome);
                 return;
-            };
-            (a, FitOutcome::Shrunk { order, modulus })
+            }
         };
         if let SigmaV::FromResiduals { min_deg, .. } = self.config.sigma_v {
-            // The motion's innovation variance for the coefficients in use (shrunk ones
-            // fit worse than the fit's own).
-            let rows = moments.rows();
-            let Some(rss) = moments.rss(&a, noise_var) else {
-                self.last_fit = Some(FitOutcome::Failed);
-                return;
-            };
-            let innovation_var = rss / (rows - order) as f64;
-            self.sigma_v_deg = innovation_var.max(min_deg * min_deg).sqrt();
+            self.sigma_v_deg = guarded.innovation_var.max(min_deg * min_deg).sqrt();
         }
         fitting.accepted += 1;
-        self.coefficients = padded(&a, self.state.len());
-        self.order = order;
-        self.last_fit = Some(outcome);
+        self.order = guarded.coefficients.len();
+        self.coefficients = padded(&guarded.coefficients, self.state.len());
+        self.last_fit = Some(guarded.outcome);
     }
 }

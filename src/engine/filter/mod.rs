@@ -40,6 +40,7 @@ mod config;
 mod kalman;
 mod kf;
 mod pose_filter;
+mod refit;
 mod smooth;
 mod window;
 

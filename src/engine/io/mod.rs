@@ -14,7 +14,8 @@
 //! centre of the first pixel at 0 or at 0.5 shifts points by half a pixel; the importers keep
 //! the numbers as given.) A stored image path is relative to the project file's folder when
 //! the image lies inside it, absolute otherwise; it is used as a frame "pattern" without
-//! `%d`, which [`crate::engine::project::frame_path`] returns unchanged.
+//! `%d`, which [`crate::engine::project::frame_path`] returns unchanged. The project's voxel
+//! grid is set to the box most cameras see ([`grid::suggested_grid`]).
 
 use std::path::{Path, PathBuf};
 
@@ -24,6 +25,7 @@ use super::camera::{Camera, CameraError, matrix_to_rows};
 use super::fsutil::FsError;
 use super::project::{CameraImages, Project, ProjectCamera};
 
+pub mod grid;
 pub mod middlebury;
 pub mod pmatrix;
 
@@ -244,6 +246,7 @@ pub(crate) fn build_project(
         return Err(ImportError::NoCameras);
     }
     let mut out: Vec<ProjectCamera> = Vec::with_capacity(cameras.len());
+    let mut solved = Vec::with_capacity(cameras.len());
     for cam in cameras {
         if out.iter().any(|c| c.name == cam.name) {
             return Err(ImportError::DuplicateCamera { name: cam.name });
@@ -292,6 +295,9 @@ pub(crate) fn build_project(
         });
     }
     let mut project = Project::new(name, out);
+    if let Some(grid) = grid::suggested_grid(&solved) {
+        project.grid = grid;
+    }
     // Each camera has one image, which its frame "pattern" names.
     project.frame_count = usize::from(project.cameras.iter().any(|c| c.images.frames.is_some()));
     Ok(project)

@@ -59,6 +59,24 @@ const FRAMES: usize = 300;
 /// The gap starts at a zero crossing (t = 5 s), where the motion is fastest.
 const GAP: std::ops::Range<usize> = 150..160;
 
+/// The filter as the paper runs it: sigma_w known (the true noise), AR fitted by AIC over
+/// 1..=4 after a 1 s warm-up, sigma_v from the fit with a small floor.
+fn sinusoid_config() -> ArKalmanConfig {
+    ArKalmanConfig {
+        coefficients: Coefficients::Fitted(FitConfig {
+            order: Order::Aic { max: 4 },
+            warmup_frames: 30,
+            ..FitConfig::default()
+        }),
+        sigma_v: SigmaV::FromResiduals {
+            warmup_deg: 1.0,
+            min_deg: 0.2,
+        },
+        sigma_w_deg: NOISE_DEG,
+        ..ArKalmanConfig::default()
+    }
+}
+
 fn sinusoid_run(seed: u64) -> Run {
     let w = 2.0 * std::f64::consts::PI * 0.5 / FPS;
     let truth: Vec<f64> = (0..FRAMES)
@@ -68,11 +86,7 @@ fn sinusoid_run(seed: u64) -> Run {
     let measured: Vec<Option<f64>> = (0..FRAMES)
         .map(|t| (!GAP.contains(&t)).then(|| truth[t] + noise[t]))
         .collect();
-    let config = ArKalmanConfig {
-        sigma_w_deg: NOISE_DEG,
-        ..ArKalmanConfig::default()
-    };
-    let mut filter = ArKalman::new(config).unwrap();
+    let mut filter = ArKalman::new(sinusoid_config()).unwrap();
     let mut estimate = Vec::new();
     let mut predicted = Vec::new();
     for m in &measured {
@@ -161,14 +175,21 @@ fn the_smoother_improves_on_the_filter_in_the_gap() {
 
 #[test]
 fn pose_filter_steps_every_parameter() {
-    let mut sigma_w = [2.0; PARAM_COUNT];
-    sigma_w[2] = 6.0; // twist: the least observable on a cylinder
+    // The ramps below are noise-free; small sigma_w keep the bias compensation out of it.
+    let mut sigma_w = [0.01; PARAM_COUNT];
+    sigma_w[2] = 0.03; // twist: the least observable on a cylinder
     let config = PoseFilterConfig {
+        filter: ArKalmanConfig {
+            sigma_v: SigmaV::FromResiduals {
+                warmup_deg: 1.0,
+                min_deg: 0.2,
+            },
+            ..ArKalmanConfig::default()
+        },
         sigma_w_deg: Some(sigma_w),
-        ..PoseFilterConfig::default()
     };
     let mut filter = PoseFilter::new(&config).unwrap();
-    assert_eq!(filter.filters()[2].sigma_w_deg(), 6.0);
+    assert_eq!(filter.filters()[2].sigma_w_deg(), 0.03);
     let pose = |t: usize| -> [f64; PARAM_COUNT] {
         std::array::from_fn(|i| 10.0 * i as f64 + 0.5 * t as f64)
     };
@@ -249,7 +270,7 @@ fn config_round_trips_through_json() {
 fn debug_run() {
     let w = 2.0 * std::f64::consts::PI * 0.5 / FPS;
     let noise = white_noise(NOISE_DEG, FRAMES, 0);
-    let mut filter = ArKalman::new(ArKalmanConfig::default()).unwrap();
+    let mut filter = ArKalman::new(sinusoid_config()).unwrap();
     for t in 0..FRAMES {
         let truth = AMPLITUDE_DEG * (w * t as f64).sin();
         let p = filter.predict();

@@ -4,6 +4,42 @@ use approx::assert_relative_eq;
 
 use super::*;
 
+/// An AR(2) motion measured with white noise: plain least squares fits the noisy series
+/// and lands on the population limit `(Gamma_y + sigma_w^2 I)^-1 gamma_y`, far from `a`;
+/// the bias-compensated fit removes `sigma_w^2` from the diagonal and recovers `a`.
+#[test]
+fn bias_compensation_recovers_a_noisy_ar2() {
+    let a: [f64; 2] = [1.5, -0.7];
+    let (sigma_v, sigma_w) = (1.0_f64, 0.5_f64);
+    let n = 20_000;
+    // Population autocovariances of the AR(2) (Yule-Walker equations solved by hand):
+    // g0 = sigma^2 (1 - a2) / ((1 + a2) ((1 - a2)^2 - a1^2)), g1 = a1 g0 / (1 - a2),
+    // g2 = a1 g1 + a2 g0.
+    let g0 =
+        sigma_v * sigma_v * (1.0 - a[1]) / ((1.0 + a[1]) * ((1.0 - a[1]).powi(2) - a[0] * a[0]));
+    let g1 = a[0] * g0 / (1.0 - a[1]);
+    let g2 = a[0] * g1 + a[1] * g0;
+    let d = g0 + sigma_w * sigma_w;
+    let det = d * d - g1 * g1;
+    let ls_limit = [(d * g1 - g1 * g2) / det, (d * g2 - g1 * g1) / det];
+    let se = ((1.0 - a[1] * a[1]) / n as f64).sqrt();
+    for seed in 0..3 {
+        let motion = ar_series(&a, sigma_v, n, 10 + seed);
+        let noise = white_noise(sigma_w, n, 20 + seed);
+        let measured: Vec<f64> = motion.iter().zip(&noise).map(|(y, w)| y + w).collect();
+        let plain = fit_ar(&measured, 2).unwrap();
+        let compensated = fit_ar_with_noise(&measured, 2, sigma_w).unwrap();
+        println!(
+            "seed {seed}: plain {:?} (limit {ls_limit:?}) compensated {:?} sv2 {}",
+            plain.coefficients, compensated.coefficients, compensated.residual_variance
+        );
+        for i in 0..2 {
+            assert!((plain.coefficients[i] - ls_limit[i]).abs() < 10.0 * se);
+            assert!((compensated.coefficients[i] - a[i]).abs() < 10.0 * se);
+        }
+    }
+}
+
 /// Asymptotic standard error of the least-squares AR(2) coefficients: the covariance of
 /// (a1, a2) is `sigma^2 Gamma^-1 / N`, whose diagonal for AR(2) is `(1 - a2^2) / N`.
 #[test]
@@ -112,7 +148,8 @@ fn explosive_config(unstable: UnstablePolicy) -> ArKalmanConfig {
             unstable,
             ..FitConfig::default()
         }),
-        sigma_w_deg: 0.5,
+        // The track below is noise-free: a small sigma_w keeps the bias compensation out.
+        sigma_w_deg: 1e-3,
         ..ArKalmanConfig::default()
     }
 }
@@ -182,11 +219,11 @@ fn window_sums_match_a_fresh_fit() {
     let series = ar_series(&[1.2, -0.5], 1.0, 1000, 7);
     let mut window = super::super::window::TrackWindow::new(100, 3);
     for &y in &series {
-        window.push(y);
+        window.push(y, true);
     }
     let tail = &series[series.len() - 100..];
     let fresh = fit_ar(tail, 3).unwrap();
-    let Some(kept) = window.moments().fit(3) else {
+    let Some(kept) = window.moments().fit(3, 0.0) else {
         panic!("window fit failed");
     };
     for (x, y) in kept.coefficients.iter().zip(&fresh.coefficients) {

@@ -88,11 +88,13 @@ fn two_frames_match_the_hand_computation() {
 /// the estimate to `m P00 / (P00 + r)`: the measurement, up to r / P00.
 #[test]
 fn the_first_measurement_sets_the_level() {
-    let config = ArKalmanConfig::default();
     let (level, lag, sigma_w) = (180.0_f64, 10.0_f64, 2.0_f64);
-    assert_eq!(config.initial_level_std_deg, level);
-    assert_eq!(config.initial_lag_std_deg, lag);
-    assert_eq!(config.sigma_w_deg, sigma_w);
+    let config = ArKalmanConfig {
+        sigma_w_deg: sigma_w,
+        initial_level_std_deg: level,
+        initial_lag_std_deg: lag,
+        ..ArKalmanConfig::default()
+    };
     let mut kf = ArKalman::new(config).unwrap();
     assert_eq!(kf.predict(), 0.0);
     let q = kf.sigma_v_deg().powi(2);

@@ -1,0 +1,73 @@
+//! One refit of a filter's coefficients: fit every candidate order on the track window,
+//! pass each through the stability guard, and keep the guarded fit of smallest AIC.
+//!
+//! The guard runs before the order choice, so an order whose fit had to be shrunk (and
+//! predicts worse for it) competes with its shrunk coefficients' real residual, not the
+//! residual of a fit the filter will never run.
+
+use super::ar::{LagMoments, aic, max_root_modulus, shrink_roots};
+use super::config::{FitConfig, Order, UnstablePolicy};
+use super::kalman::FitOutcome;
+
+/// A fit the filter can run.
+#[derive(Clone, Debug, PartialEq)]
+pub(super) struct Guarded {
+    pub coefficients: Vec<f64>,
+    pub outcome: FitOutcome,
+    /// The motion's innovation variance under these coefficients (a sigma_v^2 estimate).
+    pub innovation_var: f64,
+}
+
+/// The best guarded fit, or the outcome to report when there is none (`Rejected` when the
+/// guard discarded a fit, `Failed` when no order could be fitted).
+pub(super) fn refit(
+    moments: &LagMoments,
+    config: &FitConfig,
+    noise_var: f64,
+) -> Result<Guarded, FitOutcome> {
+    let orders = match config.order {
+        Order::Fixed(h) => h..=h,
+        Order::Aic { max } => 1..=max,
+    };
+    let mut best: Option<(f64, Guarded)> = None;
+    let mut rejected = None;
+    for order in orders {
+        let Some(fit) = moments.fit(order, noise_var) else {
+            continue;
+        };
+        let Some(modulus) = max_root_modulus(&fit.coefficients) else {
+            continue;
+        };
+        let (coefficients, outcome) = if modulus <= config.max_root_modulus {
+            (fit.coefficients, FitOutcome::Accepted { order })
+        } else if config.unstable == UnstablePolicy::KeepPrevious {
+            rejected = Some(FitOutcome::Rejected { order, modulus });
+            continue;
+        } else {
+            let Some(a) = shrink_roots(&fit.coefficients, config.max_root_modulus) else {
+                continue;
+            };
+            (a, FitOutcome::Shrunk { order, modulus })
+        };
+        let (Some(measured_rss), Some(signal_rss)) = (
+            moments.rss(&coefficients, 0.0),
+            moments.rss(&coefficients, noise_var),
+        ) else {
+            continue;
+        };
+        let score = aic(measured_rss, moments.rows(), order);
+        if best.as_ref().is_none_or(|(s, _)| score < *s) {
+            let innovation_var = signal_rss / (moments.rows() - order) as f64;
+            best = Some((
+                score,
+                Guarded {
+                    coefficients,
+                    outcome,
+                    innovation_var,
+                },
+            ));
+        }
+    }
+    best.map(|(_, g)| g)
+        .ok_or(rejected.unwrap_or(FitOutcome::Failed))
+}
