@@ -14,6 +14,7 @@ use voxarm::engine::project::Project;
 use voxarm::engine::rig;
 use voxarm::engine::studio::{self, StudioConfig};
 use voxarm::engine::target::Target;
+use voxarm::engine::voxel::Grid;
 
 fn calibration(c: &mut Criterion) {
     let target = Target::cube50();
@@ -60,6 +61,8 @@ fn demo() -> (std::path::PathBuf, FramePipeline) {
     {
         cam.image_from_world = Some(matrix_to_rows(truth.image_from_world()));
     }
+    // The paper's space, whatever the studio grew it to.
+    project.grid = Grid::default();
     let pipeline = FramePipeline::new(project, &path).unwrap();
     (dir, pipeline)
 }

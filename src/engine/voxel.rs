@@ -125,6 +125,28 @@ impl Grid {
         Some(out)
     }
 
+    /// This grid grown (never shrunk) to hold every point with `margin_cm` around it, on the
+    /// same voxel lattice.
+    #[must_use]
+    pub fn grown_to_cover(&self, points: &[DVec3], margin_cm: f64) -> Self {
+        let mut lo = DVec3::from(self.origin_cm);
+        let mut hi = self.max_cm();
+        for p in points.iter().filter(|p| p.is_finite()) {
+            lo = lo.min(*p - margin_cm);
+            hi = hi.max(*p + margin_cm);
+        }
+        let old = DVec3::from(self.origin_cm);
+        // Whole voxels below the old origin keep the lattice aligned.
+        let shift = ((old - lo) / self.voxel_cm).ceil().max(DVec3::ZERO);
+        let origin = old - shift * self.voxel_cm;
+        let dims = ((hi - origin) / self.voxel_cm).ceil();
+        Self {
+            origin_cm: origin.to_array(),
+            voxel_cm: self.voxel_cm,
+            dims: [dims.x as usize, dims.y as usize, dims.z as usize],
+        }
+    }
+
     /// Maximum corner of the box, world cm.
     pub fn max_cm(&self) -> DVec3 {
         DVec3::from(self.origin_cm)

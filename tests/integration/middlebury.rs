@@ -135,6 +135,19 @@ fn carve_data_set(set: &DataSet, dir: &Path) -> Measured {
         .unwrap();
     let project = Project::load(&project_path).unwrap();
     assert_eq!(project.cameras.len(), 16);
+    // The import's working volume (the box most cameras see) holds the object.
+    let suggested = project.grid;
+    let box_cm = set.bbox_m.map(|corner| corner.map(|v| v * 100.0));
+    assert!(
+        (0..3).all(
+            |a| suggested.origin_cm[a] <= box_cm[0][a] && suggested.max_cm()[a] >= box_cm[1][a]
+        ),
+        "the imported grid {suggested:?} misses the object"
+    );
+    println!(
+        "  imported grid: origin {:.2?} cm, {:?} voxels of {:.3} cm",
+        suggested.origin_cm, suggested.dims, suggested.voxel_cm
+    );
     let cameras = project.solved_cameras().unwrap();
 
     let recipe = SilhouetteRecipe::default();
@@ -149,7 +162,6 @@ fn carve_data_set(set: &DataSet, dir: &Path) -> Measured {
         })
         .collect();
 
-    let box_cm = set.bbox_m.map(|corner| corner.map(|v| v * 100.0));
     let grid = Grid {
         origin_cm: box_cm[0].map(|v| v - GRID_MARGIN_CM),
         voxel_cm: VOXEL_CM,
@@ -419,4 +431,38 @@ fn temple_hull_contains_the_published_box() {
             s.name()
         );
     }
+}
+
+#[test]
+fn cli_import_prints_one_json_object_and_keeps_an_existing_project() {
+    let Some(dir) = data_dir(&DINO) else {
+        return;
+    };
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("middlebury-cli");
+    std::fs::create_dir_all(&out).unwrap();
+    let project = out.join("dino.json");
+    let run = |extra: &[&str]| {
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_voxarm"));
+        cmd.args(["import", "middlebury"])
+            .arg(&dir)
+            .arg("--out")
+            .arg(&project);
+        cmd.args(extra).arg("--json");
+        let output = cmd.output().unwrap();
+        let stdout = String::from_utf8(output.stdout).unwrap();
+        let json: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+        (output.status.code(), json)
+    };
+    let (code, json) = run(&["--force"]);
+    assert_eq!(code, Some(0), "{json}");
+    assert_eq!(json["project"], project.display().to_string());
+    assert_eq!(json["cameras"].as_array().map(Vec::len), Some(16));
+    assert_eq!(json["cameras"][0]["name"], "dinoSR0001");
+    assert_eq!(Project::load(&project).unwrap().cameras.len(), 16);
+    let (code, json) = run(&[]);
+    assert_eq!(code, Some(1));
+    assert!(
+        json["error"].as_str().unwrap().contains("--force"),
+        "{json}"
+    );
 }

@@ -78,7 +78,7 @@ fn any_occupancy_gives_a_closed_oriented_mesh() {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     for trial in 0..6 {
         let g = grid([9, 7, 8], 1.0);
-        let fill = 0.2 + 0.12 * trial as f64;
+        let fill = 0.2 + 0.12 * f64::from(trial);
         let set = set_where(&g, |_| rng.random_bool(fill));
         let mesh = surface_mesh(&g, &set);
         assert_closed_and_oriented(&mesh);
@@ -129,7 +129,7 @@ fn parse_header(bytes: &[u8]) -> Header {
         match words.as_slice() {
             ["format", f, "1.0"] => format = (*f).to_string(),
             ["element", name, n] => {
-                elements.push(((*name).to_string(), n.parse().unwrap(), vec![]))
+                elements.push(((*name).to_string(), n.parse().unwrap(), vec![]));
             }
             ["property", rest @ ..] => elements.last_mut().unwrap().2.push(rest.join(" ")),
             ["comment", ..] | ["end_header"] => {}

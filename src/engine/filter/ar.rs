@@ -15,9 +15,11 @@
 //! `x'x` and on the quadratic term: an estimate of sigma_v^2.
 //!
 //! All orders up to `h_max` are fitted on the same rows (`t = h_max .. n-1`), so their AIC
-//! values compare like with like: `AIC(h) = N ln(RSS_x / N) + 2 h`, N the number of rows,
-//! `RSS_x` the one-step residual of the measured series under the fitted model (what a
-//! wrong order costs in prediction). The normal equations come from the lag-product sums
+//! values compare like with like: `AIC(h) = N ln(RSS_y / N) + 2 h`, N the number of rows,
+//! `RSS_y` the motion's residual (the measured one minus the noise's share). Not the
+//! measured residual: its noise share `sigma_w^2 (1 + sum a_i^2)` grows with the
+//! coefficients (6 sigma_w^2 for a constant velocity, 2 for a random walk) and can hide the
+//! difference between the motions. The normal equations come from the lag-product sums
 //! `m[i][k] = sum_t x_{t-i} x_{t-k}` (i, k in 0..=h_max), whose top-left blocks serve every
 //! order.
 
@@ -34,6 +36,13 @@ const RIDGE: f64 = 1e-10;
 /// Residual sums below this share of the series' energy are round-off; the floor keeps
 /// `ln RSS` finite and makes AIC prefer the lowest order among exact fits.
 const RSS_FLOOR: f64 = 1e-12;
+
+/// Bias compensation: an order is fitted only when its compensated normal equations stay
+/// positive definite by this many standard errors of the noise's share. Along a direction
+/// the motion does not excite (h > 2 lags of a sinusoid), the compensated quadratic form is
+/// `sum (w_t^2 - sigma_w^2)`, of std `sigma_w^2 sqrt(2 N)`; a fit there solves noise for
+/// coefficients and predicts wildly through a gap.
+const IDENTIFIABLE_SE: f64 = 3.0;
 
 /// Iteration cap of the eigenvalue solver (it converges in a handful per root).
 const SCHUR_MAX_ITER: usize = 1000;
@@ -55,6 +64,19 @@ impl ArFit {
     pub fn order(&self) -> usize {
         self.coefficients.len()
     }
+}
+
+/// A Gaussian prior on the coefficients: `a_i ~ N(mean_i, std^2)` (`mean` past its end
+/// is 0). It weighs like `1 / std^2` rows of data per coefficient, relative to the data's
+/// information `lag variance / residual variance` per row, so it settles the directions the
+/// window cannot (the curvature of a slow, noisy motion) and yields where the data is clear.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct CoefficientPrior<'a> {
+    pub mean: &'a [f64],
+    pub std: f64,
+    /// The current estimate of the motion's innovation variance (sigma_v^2), which with
+    /// the noise sets the scale of the residuals the prior is weighed against.
+    pub innovation_var: f64,
 }
 
 /// Lag-product sums of a series for orders up to `max_order`.
@@ -124,10 +146,16 @@ impl LagMoments {
     }
 
     /// Bias-compensated least-squares AR(order) on the stored rows, for measurement noise
-    /// of variance `noise_var`; `None` when the rows are too few, the compensated normal
-    /// equations are not positive definite (the motion is too small against the noise
-    /// for this order), or the solve is not finite.
-    pub(super) fn fit(&self, order: usize, noise_var: f64) -> Option<ArFit> {
+    /// of variance `noise_var`, optionally pulled towards a prior (see [`CoefficientPrior`]);
+    /// `None` when the rows are too few, the normal equations are not clearly positive
+    /// definite (see [`IDENTIFIABLE_SE`]: the motion does not excite this many lags above
+    /// the noise), or the solve is not finite.
+    pub(super) fn fit(
+        &self,
+        order: usize,
+        noise_var: f64,
+        prior: Option<CoefficientPrior<'_>>,
+    ) -> Option<ArFit> {
         if order == 0 || order > self.max_order() || self.rows <= order {
             return None;
         }
@@ -135,10 +163,31 @@ impl LagMoments {
         for i in 0..order {
             gram[(i, i)] -= noise_var * self.measured[i + 1];
         }
-        let rhs = self.m.view((1, 0), (order, 1)).clone_owned();
+        let mut rhs = self.m.view((1, 0), (order, 1)).clone_owned();
         let mean_diag = gram.diagonal().sum() / order as f64;
         if !(mean_diag > 0.0) || !mean_diag.is_finite() {
             return None;
+        }
+        if let Some(prior) = prior {
+            // MAP with a_i ~ N(mean_i, std^2): (G + l I) a = g + l mean, l = s_e^2 / std^2,
+            // s_e^2 the one-step residual variance of the measured series under a right
+            // model: the innovation plus the noise's share sigma_w^2 (1 + sum mean_i^2).
+            let mean_sq: f64 = prior.mean.iter().map(|m| m * m).sum();
+            let residual_var = prior.innovation_var + noise_var * (1.0 + mean_sq);
+            let weight = residual_var / (prior.std * prior.std);
+            for i in 0..order {
+                let m = prior.mean.get(i).copied().unwrap_or(0.0);
+                gram[(i, i)] += weight;
+                rhs[i] += weight * m;
+            }
+        }
+        if noise_var > 0.0 {
+            let margin = IDENTIFIABLE_SE * noise_var * (2.0 * self.rows as f64).sqrt();
+            let mut shifted = gram.clone();
+            for i in 0..order {
+                shifted[(i, i)] -= margin;
+            }
+            shifted.cholesky()?;
         }
         let mut regularised = gram;
         for i in 0..order {
@@ -150,11 +199,10 @@ impl LagMoments {
             return None;
         }
         let signal_rss = self.rss(&coefficients, noise_var)?;
-        let measured_rss = self.rss(&coefficients, 0.0)?;
         Some(ArFit {
             residual_variance: signal_rss / (self.rows - order) as f64,
             rows: self.rows,
-            aic: aic(measured_rss, self.rows, order),
+            aic: self.aic(&coefficients, noise_var)?,
             coefficients,
         })
     }
@@ -162,8 +210,19 @@ impl LagMoments {
     /// The fit of smallest AIC over orders `1..=max_order`.
     pub(super) fn fit_aic(&self, max_order: usize, noise_var: f64) -> Option<ArFit> {
         (1..=max_order.min(self.max_order()))
-            .filter_map(|h| self.fit(h, noise_var))
+            .filter_map(|h| self.fit(h, noise_var, None))
             .min_by(|x, y| x.aic.total_cmp(&y.aic))
+    }
+
+    /// AIC of the coefficients on the motion's residual (see the module docs), with the
+    /// residual floored at its own standard error under the noise,
+    /// `sigma_w^2 (1 + sum a_i^2) sqrt(2 N)`: below that, orders cannot be told apart and
+    /// the penalty picks the smallest.
+    pub(super) fn aic(&self, a: &[f64], noise_var: f64) -> Option<f64> {
+        let rss = self.rss(a, noise_var)?;
+        let sum_sq: f64 = a.iter().map(|v| v * v).sum();
+        let floor = noise_var * (1.0 + sum_sq) * (2.0 * self.rows as f64).sqrt();
+        Some(aic(rss.max(floor), self.rows, a.len()))
     }
 
     /// Residual sum of squares of the given coefficients on the stored rows,
@@ -226,7 +285,7 @@ pub fn fit_ar(series: &[f64], order: usize) -> Result<ArFit, FilterError> {
 pub fn fit_ar_with_noise(series: &[f64], order: usize, sigma_w: f64) -> Result<ArFit, FilterError> {
     check_series(series, order, sigma_w)?;
     LagMoments::from_series(series, order)
-        .fit(order, sigma_w * sigma_w)
+        .fit(order, sigma_w * sigma_w, None)
         .ok_or(FilterError::SingularFit { order })
 }
 

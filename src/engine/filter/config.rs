@@ -62,7 +62,9 @@ impl WarmupModel {
 #[serde(rename_all = "snake_case")]
 pub enum UnstablePolicy {
     /// Scale `a_i` by `rho^i`, which scales every root by `rho`, so the largest root lands
-    /// on `max_root_modulus` (see [`super::shrink_roots`]).
+    /// on `max_root_modulus` (see [`super::shrink_roots`]), for roots up to
+    /// `max_shrink_modulus`; a fit with a root beyond that is discarded as with
+    /// `KeepPrevious`.
     #[default]
     Shrink,
     /// Discard the fit and keep the coefficients in use.
@@ -83,6 +85,11 @@ pub struct FitConfig {
     /// Largest allowed modulus of the characteristic roots (eigenvalues of `F`).
     pub max_root_modulus: f64,
     pub unstable: UnstablePolicy,
+    /// With [`UnstablePolicy::Shrink`], the largest root modulus that is still shrunk.
+    pub max_shrink_modulus: f64,
+    /// Prior std of each coefficient around the warm-up model's (0 past its order), or
+    /// `None` for the plain fit; see the module docs of [`super::ar`].
+    pub prior_std: Option<f64>,
 }
 
 impl Default for FitConfig {
@@ -97,7 +104,10 @@ impl Default for FitConfig {
     /// - window: 300 frames (10 s at 30 fps), several cycles of arm motion at 0.2-2 Hz yet
     ///   short enough to follow a change of motion;
     /// - roots up to modulus 1: a sinusoid or a constant velocity sits on the unit circle,
-    ///   and any root outside it makes the prediction through a gap grow without bound.
+    ///   and any root outside it makes the prediction through a gap grow without bound;
+    /// - shrink up to modulus 1.1: a smooth track's fit strays just outside the circle by
+    ///   noise (the root of a slow motion sits near 1), while a fit with a root beyond 1.1
+    ///   is wrong in shape, not only in scale, and shrinking would keep a wrong model.
     fn default() -> Self {
         Self {
             order: Order::Aic { max: 3 },
@@ -107,6 +117,8 @@ impl Default for FitConfig {
             window_frames: 300,
             max_root_modulus: 1.0,
             unstable: UnstablePolicy::Shrink,
+            max_shrink_modulus: 1.1,
+            prior_std: Some(0.05),
         }
     }
 }
@@ -245,6 +257,16 @@ impl FitConfig {
         let m = self.max_root_modulus;
         if !(m > 0.0 && m <= 1.0) {
             return Err(FilterError::BadRootLimit { value: m });
+        }
+        if let Some(std) = self.prior_std {
+            check_sigma("prior_std", std)?;
+        }
+        let s = self.max_shrink_modulus;
+        if !(s >= m) || !s.is_finite() {
+            return Err(FilterError::BadShrinkLimit {
+                value: s,
+                max_root_modulus: m,
+            });
         }
         Ok(())
     }

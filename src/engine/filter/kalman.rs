@@ -261,7 +261,9 @@ impl ArKalman {
             return;
         };
         let noise_var = self.config.sigma_w_deg.powi(2);
-        let guarded = match refit(fitting.window.moments(), &fitting.config, noise_var) {
+        let innovation_var = self.sigma_v_deg.powi(2);
+        let moments = fitting.window.moments();
+        let guarded = match refit(moments, &fitting.config, noise_var, innovation_var) {
             Ok(g) => g,
             Err(outcome) => {
                 self.last_fit = Some(outcome);

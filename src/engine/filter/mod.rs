@@ -99,6 +99,10 @@ pub enum FilterError {
         "max_root_modulus = {value}; give a value in (0, 1] (roots outside the unit circle make predictions through a gap diverge)"
     )]
     BadRootLimit { value: f64 },
+    #[error(
+        "max_shrink_modulus = {value} is below max_root_modulus = {max_root_modulus} or not finite; give a finite value >= max_root_modulus (1.1 shrinks fits that stray just outside)"
+    )]
+    BadShrinkLimit { value: f64, max_root_modulus: f64 },
     #[error("the measurement is {value}; call skip() for a frame without a usable measurement")]
     NonFiniteMeasurement { value: f64 },
     #[error("frame {frame}: the measurement is {value}; use None for a frame without one")]

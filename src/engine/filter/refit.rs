@@ -5,8 +5,8 @@
 //! predicts worse for it) competes with its shrunk coefficients' real residual, not the
 //! residual of a fit the filter will never run.
 
-use super::ar::{LagMoments, aic, max_root_modulus, shrink_roots};
-use super::config::{FitConfig, Order, UnstablePolicy};
+use super::ar::{CoefficientPrior, LagMoments, max_root_modulus, shrink_roots};
+use super::config::{FitConfig, Order, UnstablePolicy, WarmupModel};
 use super::kalman::FitOutcome;
 
 /// A fit the filter can run.
@@ -24,6 +24,7 @@ pub(super) fn refit(
     moments: &LagMoments,
     config: &FitConfig,
     noise_var: f64,
+    innovation_var: f64,
 ) -> Result<Guarded, FitOutcome> {
     let orders = match config.order {
         Order::Fixed(h) => h..=h,
@@ -32,7 +33,13 @@ pub(super) fn refit(
     let mut best: Option<(f64, Guarded)> = None;
     let mut rejected = None;
     for order in orders {
-        let Some(fit) = moments.fit(order, noise_var) else {
+        let mean = prior_mean(config.warmup_model, order);
+        let prior = config.prior_std.map(|std| CoefficientPrior {
+            mean,
+            std,
+            innovation_var,
+        });
+        let Some(fit) = moments.fit(order, noise_var, prior) else {
             continue;
         };
         let Some(modulus) = max_root_modulus(&fit.coefficients) else {
@@ -40,7 +47,9 @@ pub(super) fn refit(
         };
         let (coefficients, outcome) = if modulus <= config.max_root_modulus {
             (fit.coefficients, FitOutcome::Accepted { order })
-        } else if config.unstable == UnstablePolicy::KeepPrevious {
+        } else if config.unstable == UnstablePolicy::KeepPrevious
+            || modulus > config.max_shrink_modulus
+        {
             rejected = Some(FitOutcome::Rejected { order, modulus });
             continue;
         } else {
@@ -49,13 +58,12 @@ pub(super) fn refit(
             };
             (a, FitOutcome::Shrunk { order, modulus })
         };
-        let (Some(measured_rss), Some(signal_rss)) = (
-            moments.rss(&coefficients, 0.0),
+        let (Some(score), Some(signal_rss)) = (
+            moments.aic(&coefficients, noise_var),
             moments.rss(&coefficients, noise_var),
         ) else {
             continue;
         };
-        let score = aic(measured_rss, moments.rows(), order);
         if best.as_ref().is_none_or(|(s, _)| score < *s) {
             let innovation_var = signal_rss / (moments.rows() - order) as f64;
             best = Some((
@@ -70,4 +78,14 @@ pub(super) fn refit(
     }
     best.map(|(_, g)| g)
         .ok_or(rejected.unwrap_or(FitOutcome::Failed))
+}
+
+/// The prior mean of an AR(`order`) fit: the warm-up model, or for a constant-velocity
+/// warm-up and h = 1 the random walk (`a_1 = 2` alone would be explosive).
+fn prior_mean(warmup: WarmupModel, order: usize) -> &'static [f64] {
+    if order < warmup.coefficients().len() {
+        WarmupModel::RandomWalk.coefficients()
+    } else {
+        warmup.coefficients()
+    }
 }

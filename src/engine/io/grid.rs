@@ -108,7 +108,7 @@ mod tests {
         let target = DVec3::new(3.0, -2.0, 10.0);
         let cameras: Vec<Camera> = (0..8)
             .map(|i| {
-                let a = i as f64 * std::f64::consts::TAU / 8.0;
+                let a = f64::from(i) * std::f64::consts::TAU / 8.0;
                 let eye = target + DVec3::new(60.0 * a.cos(), 60.0 * a.sin(), 15.0);
                 Camera::look_at(format!("c{i}"), [640, 480], 3000.0, eye, target, DVec3::Z).unwrap()
             })

@@ -293,6 +293,7 @@ pub(crate) fn build_project(
             },
             silhouette: Default::default(),
         });
+        solved.push(camera);
     }
     let mut project = Project::new(name, out);
     if let Some(grid) = grid::suggested_grid(&solved) {

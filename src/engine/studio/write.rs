@@ -19,7 +19,7 @@ use crate::engine::camera::Camera;
 use crate::engine::carve::ArmVolume;
 use crate::engine::fsutil;
 use crate::engine::motion::MotionClip;
-use crate::engine::pose::PARAM_NAMES;
+use crate::engine::pose::{PARAM_NAMES, Side, arm_in_world};
 use crate::engine::project::{CameraImages, InitialPose, Project, ProjectCamera};
 
 fn write_err(path: &Path, e: impl std::fmt::Display) -> StudioError {
@@ -28,6 +28,10 @@ fn write_err(path: &Path, e: impl std::fmt::Display) -> StudioError {
         message: e.to_string(),
     }
 }
+
+/// Hand length beyond the wrist, and the limb radius plus a voxel, kept inside the grid.
+const HAND_REACH_CM: f64 = 18.0;
+const LIMB_MARGIN_CM: f64 = 7.0;
 
 pub fn image_rel(camera: &Camera, name: &str) -> PathBuf {
     PathBuf::from("images")
@@ -100,6 +104,22 @@ pub fn project(
     project.frame_count = frames;
     // The demo reproduces the paper's experiment: arms carved from skin AND foreground.
     project.carve.volume = ArmVolume::Silhouette;
+    // The paper's space, grown where the filmed arms (hands included) reach beyond it.
+    let skeleton = PersonShape::default().skeleton;
+    let mut reach = Vec::new();
+    for f in &clip.frames {
+        for side in Side::BOTH {
+            let arm = arm_in_world(&skeleton, &f.placement, &f.params_deg, side);
+            let hand_dir = (arm.wrist_cm - arm.elbow_cm).normalize_or_zero();
+            reach.extend([
+                arm.shoulder_cm,
+                arm.elbow_cm,
+                arm.wrist_cm,
+                arm.wrist_cm + hand_dir * HAND_REACH_CM,
+            ]);
+        }
+    }
+    project.grid = project.grid.grown_to_cover(&reach, LIMB_MARGIN_CM);
     let first = &clip.frames[0];
     project.initial_pose = Some(InitialPose {
         frame: 0,

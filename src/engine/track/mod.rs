@@ -237,12 +237,16 @@ pub fn track(
                 continue;
             }
             let t = Instant::now();
-            // Search near the prediction, or near the previous pose or the last good fit
-            // where those match better (a prediction overshoots when a motion stops, and
-            // drifts through a long gap).
+            // Search near the prediction, or near the previous pose, the last good fit or the
+            // last raw fit where those match better (a prediction overshoots when a motion
+            // stops, and drifts through a long gap).
             let predicted = runner.prediction();
             let start = if runner.kalman.is_some() {
-                [predicted, runner.previous, runner.last_good]
+                let last_fit = runner
+                    .frames
+                    .last()
+                    .map_or(runner.previous, |f| f.measured_deg);
+                [predicted, runner.previous, runner.last_good, last_fit]
                     .into_iter()
                     .map(|p| (fit::evaluate(&scorer, &p, &fit_config).combined, p))
                     .fold((f64::NEG_INFINITY, predicted), |best, c| {

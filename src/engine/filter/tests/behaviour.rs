@@ -1,4 +1,4 @@
-//! Tests 4 and 5: skipping frames, and filtering a smooth noisy motion with a gap.
+//! Test 4 (skipping frames), the pose filter over 8 parameters, sigma_w, the config.
 
 use approx::assert_relative_eq;
 
@@ -43,134 +43,6 @@ fn skipping_follows_the_ar_prediction_and_grows_the_covariance() {
     assert_relative_eq!(kf.variance(), p * r / (p + r), max_relative = 1e-12);
     assert!(kf.variance() < p && kf.variance() < r);
     assert!(kf.covariance().trace() < last_trace);
-}
-
-struct Run {
-    truth: Vec<f64>,
-    measured: Vec<Option<f64>>,
-    estimate: Vec<f64>,
-    predicted: Vec<f64>,
-    filter: ArKalman,
-}
-
-const AMPLITUDE_DEG: f64 = 60.0;
-const NOISE_DEG: f64 = 2.0;
-const FRAMES: usize = 300;
-/// The gap starts at a zero crossing (t = 5 s), where the motion is fastest.
-const GAP: std::ops::Range<usize> = 150..160;
-
-/// The filter as the paper runs it: sigma_w known (the true noise), AR fitted by AIC over
-/// 1..=4 after a 1 s warm-up, sigma_v from the fit with a small floor.
-fn sinusoid_config() -> ArKalmanConfig {
-    ArKalmanConfig {
-        coefficients: Coefficients::Fitted(FitConfig {
-            order: Order::Aic { max: 4 },
-            warmup_frames: 30,
-            ..FitConfig::default()
-        }),
-        sigma_v: SigmaV::FromResiduals {
-            warmup_deg: 1.0,
-            min_deg: 0.2,
-        },
-        sigma_w_deg: NOISE_DEG,
-        ..ArKalmanConfig::default()
-    }
-}
-
-fn sinusoid_run(seed: u64) -> Run {
-    let w = 2.0 * std::f64::consts::PI * 0.5 / FPS;
-    let truth: Vec<f64> = (0..FRAMES)
-        .map(|t| AMPLITUDE_DEG * (w * t as f64).sin())
-        .collect();
-    let noise = white_noise(NOISE_DEG, FRAMES, seed);
-    let measured: Vec<Option<f64>> = (0..FRAMES)
-        .map(|t| (!GAP.contains(&t)).then(|| truth[t] + noise[t]))
-        .collect();
-    let mut filter = ArKalman::new(sinusoid_config()).unwrap();
-    let mut estimate = Vec::new();
-    let mut predicted = Vec::new();
-    for m in &measured {
-        predicted.push(filter.predict());
-        match m {
-            Some(m) => filter.update(*m).unwrap(),
-            None => filter.skip(),
-        }
-        estimate.push(filter.estimate());
-    }
-    Run {
-        truth,
-        measured,
-        estimate,
-        predicted,
-        filter,
-    }
-}
-
-/// Test 5. Expected levels, from the model:
-/// - raw error: the noise, RMS 2 deg;
-/// - filtered: a filter that averages over an effective window of N frames leaves about
-///   2/sqrt(N) deg; any N >= 3 gives <= 1.15 deg, so 0.6 x raw is a loose bound;
-/// - gap, hold-last-value: the error at gap frame k is 60 sin(pi (k+1)/30) (the truth moves
-///   at 60 pi deg/s through the zero crossing), RMS over k = 0..9 about 35 deg;
-/// - gap, AR prediction: the error grows from the filtered position error (~0.5 deg) by the
-///   velocity error times k; velocity estimated over ~30 frames of 2 deg noise is good to
-///   ~2 sqrt(12/30^3) = 0.04 deg/frame, so ~1 deg after 10 frames. The bound 2 sigma_w
-///   = 4 deg leaves a factor 4, and is under an eighth of the hold error.
-#[test]
-fn filtering_a_smooth_motion_beats_the_raw_measurements_and_holding() {
-    for seed in 0..3 {
-        let run = sinusoid_run(seed);
-        let warm = run.filter.config().state_dim().max(30);
-        let measured_frames = || (warm..FRAMES).filter(|t| !GAP.contains(t));
-        let raw = rms(measured_frames().map(|t| run.measured[t].unwrap() - run.truth[t]));
-        let filtered = rms(measured_frames().map(|t| run.estimate[t] - run.truth[t]));
-        assert!(
-            filtered < 0.6 * raw,
-            "seed {seed}: filtered RMS {filtered:.3} vs raw {raw:.3}"
-        );
-
-        let last_before = run.measured[GAP.start - 1].unwrap();
-        let hold = rms(GAP.map(|t| last_before - run.truth[t]));
-        let expected_hold = rms((0..GAP.len())
-            .map(|k| AMPLITUDE_DEG * (std::f64::consts::PI * (k + 1) as f64 / FPS).sin()));
-        assert!((hold - expected_hold).abs() < 3.0 * NOISE_DEG);
-        let gap = rms(GAP.map(|t| run.predicted[t] - run.truth[t]));
-        assert!(
-            gap < 2.0 * NOISE_DEG && gap < hold / 8.0,
-            "seed {seed}: gap RMS {gap:.3} vs hold {hold:.3}"
-        );
-        // The filter knows it is guessing: its variance grows through the gap.
-        assert!(!run.filter.is_warming_up());
-        println!(
-            "seed {seed}: raw {raw:.3} filtered {filtered:.3} gap {gap:.3} hold {hold:.3} order {} a {:?} sigma_v {:.3}",
-            run.filter.order(),
-            run.filter.coefficients(),
-            run.filter.sigma_v_deg()
-        );
-    }
-}
-
-/// The smoother uses the frames after the gap too: over the gap it interpolates instead of
-/// extrapolating, and it is never worse than the filter by more than noise.
-#[test]
-fn the_smoother_improves_on_the_filter_in_the_gap() {
-    for seed in 0..3 {
-        let run = sinusoid_run(seed);
-        let out = run.filter.smooth(&run.measured).unwrap();
-        let warm = 30;
-        let gap_filtered = rms(GAP.map(|t| out.filtered[t] - run.truth[t]));
-        let gap_smoothed = rms(GAP.map(|t| out.smoothed[t] - run.truth[t]));
-        assert!(
-            gap_smoothed < gap_filtered,
-            "seed {seed}: smoothed {gap_smoothed:.3} vs filtered {gap_filtered:.3} in the gap"
-        );
-        let all_filtered = rms((warm..FRAMES).map(|t| out.filtered[t] - run.truth[t]));
-        let all_smoothed = rms((warm..FRAMES).map(|t| out.smoothed[t] - run.truth[t]));
-        assert!(all_smoothed <= all_filtered * 1.05);
-        // At the last frame both have seen the same data.
-        let n = FRAMES - 1;
-        assert_relative_eq!(out.smoothed[n], out.filtered[n], epsilon = 1e-12);
-    }
 }
 
 #[test]
@@ -264,27 +136,4 @@ fn config_round_trips_through_json() {
         serde_json::from_str::<FitConfig>(r#"{"warmup": 10}"#).is_err(),
         "unknown fields must be rejected"
     );
-}
-
-#[test]
-fn debug_run() {
-    let w = 2.0 * std::f64::consts::PI * 0.5 / FPS;
-    let noise = white_noise(NOISE_DEG, FRAMES, 0);
-    let mut filter = ArKalman::new(sinusoid_config()).unwrap();
-    for t in 0..FRAMES {
-        let truth = AMPLITUDE_DEG * (w * t as f64).sin();
-        let p = filter.predict();
-        filter.update(truth + noise[t]).unwrap();
-        if t % 10 == 0 || t < 35 {
-            println!(
-                "{t} truth {truth:.2} pred {:.2} est {:.2} order {} a {:?} sv {:.3} fit {:?}",
-                p,
-                filter.estimate(),
-                filter.order(),
-                filter.coefficients(),
-                filter.sigma_v_deg(),
-                filter.last_fit()
-            );
-        }
-    }
 }

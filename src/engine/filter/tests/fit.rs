@@ -146,6 +146,8 @@ fn explosive_config(unstable: UnstablePolicy) -> ArKalmanConfig {
             order: Order::Fixed(2),
             warmup_frames: 20,
             unstable,
+            // The data alone, so the fit's roots are the track's.
+            prior_std: None,
             ..FitConfig::default()
         }),
         // The track below is noise-free: a small sigma_w keeps the bias compensation out.
@@ -154,26 +156,35 @@ fn explosive_config(unstable: UnstablePolicy) -> ArKalmanConfig {
     }
 }
 
-/// A growing oscillation `1.1^t cos(0.3 t)` is exactly AR(2) with roots of modulus 1.1.
-fn explosive_track(n: usize) -> Vec<f64> {
+/// A growing oscillation `r^t cos(0.3 t)` is exactly AR(2) with roots `r e^{+-0.3 i}`.
+fn explosive_track(r: f64, n: usize) -> Vec<f64> {
     (0..n)
-        .map(|t| 5.0 * 1.1_f64.powi(t as i32) * (0.3 * t as f64).cos())
+        .map(|t| 5.0 * r.powi(t as i32) * (0.3 * t as f64).cos())
         .collect()
 }
 
-#[test]
-fn an_explosive_fit_is_shrunk_onto_the_unit_circle() {
-    let mut kf = ArKalman::new(explosive_config(UnstablePolicy::Shrink)).unwrap();
-    for y in explosive_track(20) {
+fn run_track(config: ArKalmanConfig, track: &[f64]) -> ArKalman {
+    let mut kf = ArKalman::new(config).unwrap();
+    for &y in track {
         kf.update(y).unwrap();
     }
+    kf
+}
+
+#[test]
+fn a_slightly_explosive_fit_is_shrunk_onto_the_unit_circle() {
+    let r = 1.05;
+    let mut kf = run_track(
+        explosive_config(UnstablePolicy::Shrink),
+        &explosive_track(r, 20),
+    );
     let Some(FitOutcome::Shrunk { order, modulus }) = kf.last_fit() else {
         panic!("expected a shrunk fit, got {:?}", kf.last_fit());
     };
     assert_eq!(order, 2);
-    assert_relative_eq!(modulus, 1.1, epsilon = 1e-6);
+    assert_relative_eq!(modulus, r, epsilon = 1e-6);
     assert!(max_root_modulus(kf.coefficients()).unwrap() <= 1.0 + 1e-9);
-    // Shrinking by 1/1.1 gives the undamped oscillation a = (2 cos 0.3, -1).
+    // Shrinking by 1/r gives the undamped oscillation a = (2 cos 0.3, -1).
     assert_relative_eq!(kf.coefficients()[0], 2.0 * 0.3_f64.cos(), epsilon = 1e-6);
     assert_relative_eq!(kf.coefficients()[1], -1.0, epsilon = 1e-6);
     // Predictions through a long gap stay bounded (an undamped oscillation).
@@ -184,21 +195,28 @@ fn an_explosive_fit_is_shrunk_onto_the_unit_circle() {
     }
 }
 
+/// Beyond `max_shrink_modulus` (1.1) a fit is wrong in shape: it is discarded even under
+/// `Shrink`, and with `KeepPrevious` any unstable fit is.
 #[test]
-fn an_explosive_fit_can_be_rejected() {
-    let mut kf = ArKalman::new(explosive_config(UnstablePolicy::KeepPrevious)).unwrap();
-    for y in explosive_track(20) {
-        kf.update(y).unwrap();
+fn a_strongly_explosive_fit_is_rejected() {
+    for (policy, r) in [
+        (UnstablePolicy::Shrink, 1.2),
+        (UnstablePolicy::KeepPrevious, 1.05),
+    ] {
+        let kf = run_track(explosive_config(policy), &explosive_track(r, 20));
+        let Some(FitOutcome::Rejected { order: 2, modulus }) = kf.last_fit() else {
+            panic!(
+                "{policy:?}: expected a rejected fit, got {:?}",
+                kf.last_fit()
+            );
+        };
+        assert_relative_eq!(modulus, r, epsilon = 1e-6);
+        assert!(kf.is_warming_up());
+        assert_eq!(
+            kf.coefficients(),
+            WarmupModel::ConstantVelocity.coefficients()
+        );
     }
-    assert!(matches!(
-        kf.last_fit(),
-        Some(FitOutcome::Rejected { order: 2, .. })
-    ));
-    assert!(kf.is_warming_up());
-    assert_eq!(
-        kf.coefficients(),
-        WarmupModel::ConstantVelocity.coefficients()
-    );
 }
 
 /// A parameter that never moves makes the normal equations singular: the warm-up model stays.
@@ -223,7 +241,7 @@ fn window_sums_match_a_fresh_fit() {
     }
     let tail = &series[series.len() - 100..];
     let fresh = fit_ar(tail, 3).unwrap();
-    let Some(kept) = window.moments().fit(3, 0.0) else {
+    let Some(kept) = window.moments().fit(3, 0.0, None) else {
         panic!("window fit failed");
     };
     for (x, y) in kept.coefficients.iter().zip(&fresh.coefficients) {

@@ -12,6 +12,7 @@ mod errors;
 mod fit;
 mod hand;
 mod reference;
+mod smooth_motion;
 mod timing;
 
 /// A zero-mean AR(h) series of `n` samples with innovation std `sigma`, after a burn-in

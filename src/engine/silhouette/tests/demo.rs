@@ -199,6 +199,12 @@ fn timing_report() {
     };
     let diff = pass::DiffTest::new(DistanceMetric::Euclidean, 16.0);
     let key = pass::SkinTest::new(&SkinKey::default());
+    one("masks() default, 1 image", &|| {
+        let _ = cutter.masks(image);
+    });
+    one("mask() default, 1 image", &|| {
+        let _ = cutter.mask(image);
+    });
     one("per-pixel pass, fg + skin, 1 image", &|| {
         let _ = pass::both(image.as_raw(), background.as_raw(), 640, 480, diff, key);
     });
