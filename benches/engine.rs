@@ -73,10 +73,10 @@ fn stages(c: &mut Criterion) {
     let masks = pipeline.silhouettes(&images).unwrap();
     let hull = pipeline.carve(&masks).unwrap();
     c.bench_function("silhouettes_4x640x480", |b| {
-        b.iter(|| pipeline.silhouettes(&images).unwrap())
+        b.iter(|| pipeline.silhouettes(&images).unwrap());
     });
     c.bench_function("carve_150x150x100_4cams", |b| {
-        b.iter(|| pipeline.carve(&masks).unwrap())
+        b.iter(|| pipeline.carve(&masks).unwrap());
     });
     let project = &pipeline.project;
     let initial = project.initial_pose.unwrap();

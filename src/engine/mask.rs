@@ -113,10 +113,15 @@ impl Mask {
         for y in 0..self.height {
             let row = &self.data[y * self.width..(y + 1) * self.width];
             let trow = &mut tiles[(y / TILE_PX) * tx_n..(y / TILE_PX + 1) * tx_n];
-            for (t, chunk) in row.chunks(TILE_PX).enumerate() {
-                if chunk.iter().any(|&v| v != 0) {
-                    trow[t] = 1;
-                }
+            // OR of each tile's 8 bytes (bytes are 0 or 1), branch-free so it vectorises.
+            let mut chunks = row.chunks_exact(TILE_PX);
+            for (t, chunk) in chunks.by_ref().enumerate() {
+                let any = chunk.iter().fold(0u8, |acc, &v| acc | v);
+                trow[t] |= any;
+            }
+            let rest = chunks.remainder();
+            if !rest.is_empty() {
+                trow[tx_n - 1] |= rest.iter().fold(0u8, |acc, &v| acc | v);
             }
         }
         let w = tx_n + 1;

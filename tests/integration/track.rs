@@ -83,7 +83,7 @@ fn tracking_the_default_demo_meets_the_accuracy_targets() {
         .filter(|&&f| (first..=last).contains(&f))
         .count();
     assert!(
-        flagged * 2 >= last - first + 1,
+        flagged * 2 > last - first,
         "only {flagged} occluded frames flagged low-match"
     );
     assert!(on.low_match_wrist_err_cm < off.low_match_wrist_err_cm);

@@ -22,6 +22,15 @@
 //! difference between the motions. The normal equations come from the lag-product sums
 //! `m[i][k] = sum_t x_{t-i} x_{t-k}` (i, k in 0..=h_max), whose top-left blocks serve every
 //! order.
+//!
+//! Prior (the filter's refits only; [`fit_ar`] and friends fit the data alone): a smooth
+//! motion sampled at 30 fps makes the lags nearly collinear, and the direction that sets the
+//! curvature (`a_1 - a_2` for h = 2) is measured only by the velocity, against noise that a
+//! second difference amplifies six-fold. A 10 s window of a 0.5 Hz motion with 2 deg noise
+//! leaves `a_2` uncertain by about 0.1, enough for roots well outside the unit circle. The
+//! refit therefore adds a Gaussian prior on the coefficients centred on the warm-up model
+//! (maximum a posteriori): it settles that direction for slow motion and yields where the
+//! data is clear (a 2 Hz motion excites the curvature sixteen times more).
 
 use nalgebra::{DMatrix, linalg::Schur};
 

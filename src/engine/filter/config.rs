@@ -96,7 +96,7 @@ impl Default for FitConfig {
     /// - order: AIC over 1..=3; 3 lags hold a sinusoid (AR(2)) plus a drift; more lags add
     ///   variance without predicting better through a gap (on the studio demo, allowing 4
     ///   raised the wrist error through the occlusion by a fifth);
-    /// - warm-up: 30 frames (1 s at 30 fps), over 7 regression rows per coefficient at h = 4;
+    /// - warm-up: 30 frames (1 s at 30 fps), 9 regression rows per coefficient at h = 3;
     ///   a constant-velocity model meanwhile, since an arm in motion keeps moving;
     /// - refit every 5 frames: the fit itself costs a few microseconds (the lag products are
     ///   kept up to date frame by frame), but the character of an arm motion changes over
@@ -107,7 +107,11 @@ impl Default for FitConfig {
     ///   and any root outside it makes the prediction through a gap grow without bound;
     /// - shrink up to modulus 1.1: a smooth track's fit strays just outside the circle by
     ///   noise (the root of a slow motion sits near 1), while a fit with a root beyond 1.1
-    ///   is wrong in shape, not only in scale, and shrinking would keep a wrong model.
+    ///   is wrong in shape, not only in scale, and shrinking would keep a wrong model;
+    /// - prior std 0.05 around the constant-velocity model: a 0.5 Hz motion at 30 fps sits
+    ///   0.011 from it (`2 - 2 cos w`), a 2 Hz one 0.17; the prior outweighs a 10 s window
+    ///   only along the curvature of slow motion, which the data cannot settle (module docs
+    ///   of [`super::ar`]), and a 2 Hz motion's data outweighs it four to one.
     fn default() -> Self {
         Self {
             order: Order::Aic { max: 3 },

@@ -251,7 +251,9 @@ impl ArKalman {
         };
         fitting.window.push(value, measured);
         let c = &fitting.config;
-        if self.frames >= c.warmup_frames && (self.frames - c.warmup_frames) % c.refit_every == 0 {
+        if self.frames >= c.warmup_frames
+            && (self.frames - c.warmup_frames).is_multiple_of(c.refit_every)
+        {
             self.refit();
         }
     }

@@ -24,11 +24,18 @@
 //!   unknown level shared by all lags plus a small independent spread. The first measurement
 //!   therefore sets the whole state to about itself; no special first-frame code is needed.
 //! - AR coefficients are fixed by the user or fitted by conditional least squares (not
-//!   Yule-Walker), bias-compensated for the known sigma_w, on the parameter's track so far,
-//!   see [`ar`]. The track is the measurement on measured frames and the prediction on
-//!   skipped ones, so it stays evenly sampled.
-//!   Until the warm-up is over the filter runs a constant-velocity (`a = (2, -1)`) or
-//!   random-walk (`a = (1)`) model; see [`FitConfig`].
+//!   Yule-Walker), bias-compensated for the known sigma_w and with a prior towards the
+//!   warm-up model, on the last `window_frames` of the parameter's track, see [`ar`]. The
+//!   track is the measurement on measured frames and the prediction on skipped ones, so it
+//!   stays evenly sampled. Refits run every `refit_every` frames; the order is fixed or the
+//!   AIC choice over `1..=h_max`, after the stability guard (roots outside
+//!   `max_root_modulus` are shrunk onto it, or the fit is discarded). Until the warm-up is
+//!   over, and after a refit that found nothing usable, the filter keeps its model: at
+//!   first a constant-velocity (`a = (2, -1)`) or random-walk (`a = (1)`) one; see
+//!   [`FitConfig`].
+//! - sigma_v is the user's or the fit's (the motion's innovation variance under the fitted
+//!   coefficients, floored); sigma_w is the user's, measured beforehand against truth with
+//!   [`estimate_sigma_w`] as the paper says.
 //! - The state always holds `max(h_max, warm-up order)` lags; coefficients past the current
 //!   order are zero, so the model is exactly AR(h) and a new order (AIC) or the end of the
 //!   warm-up never changes the state's dimension or discards its covariance.

@@ -16,7 +16,7 @@ fn skipping_follows_the_ar_prediction_and_grows_the_covariance() {
     let (sigma_v, sigma_w) = (0.2, 2.0);
     let mut kf = ArKalman::new(ArKalmanConfig::fixed(a.to_vec(), sigma_v, sigma_w)).unwrap();
     for t in 0..40 {
-        kf.update(60.0 * (w * t as f64).sin()).unwrap();
+        kf.update(60.0 * (w * f64::from(t)).sin()).unwrap();
     }
     let mut last_p00 = kf.variance();
     let mut last_trace = kf.covariance().trace();
@@ -108,10 +108,10 @@ fn sigma_w_is_the_rms_error_against_truth() {
 
     let measured: Vec<[f64; PARAM_COUNT]> = (0..4)
         .map(|t| {
-            std::array::from_fn(|i| t as f64 + if t % 2 == 0 { i as f64 } else { -(i as f64) })
+            std::array::from_fn(|i| f64::from(t) + if t % 2 == 0 { i as f64 } else { -(i as f64) })
         })
         .collect();
-    let truth: Vec<[f64; PARAM_COUNT]> = (0..4).map(|t| [t as f64; PARAM_COUNT]).collect();
+    let truth: Vec<[f64; PARAM_COUNT]> = (0..4).map(|t| [f64::from(t); PARAM_COUNT]).collect();
     let per_param = estimate_sigma_w_pose(&measured, &truth).unwrap();
     for (i, s) in per_param.iter().enumerate() {
         assert_relative_eq!(*s, i as f64, epsilon = 1e-12);

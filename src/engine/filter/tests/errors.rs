@@ -121,6 +121,24 @@ fn warmup_shorter_than_the_order_is_rejected() {
         }));
         assert!(matches!(e, FilterError::BadRootLimit { .. }));
     }
+    let e = err(fitted(FitConfig {
+        max_shrink_modulus: 0.9,
+        ..FitConfig::default()
+    }));
+    assert!(matches!(e, FilterError::BadShrinkLimit { .. }));
+    for bad in [0.0, -0.1, f64::NAN] {
+        let e = err(fitted(FitConfig {
+            prior_std: Some(bad),
+            ..FitConfig::default()
+        }));
+        assert!(matches!(
+            e,
+            FilterError::BadSigma {
+                name: "prior_std",
+                ..
+            }
+        ));
+    }
 }
 
 #[test]

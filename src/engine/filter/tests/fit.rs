@@ -5,8 +5,11 @@ use approx::assert_relative_eq;
 use super::*;
 
 /// An AR(2) motion measured with white noise: plain least squares fits the noisy series
-/// and lands on the population limit `(Gamma_y + sigma_w^2 I)^-1 gamma_y`, far from `a`;
-/// the bias-compensated fit removes `sigma_w^2` from the diagonal and recovers `a`.
+/// and lands on the population limit `(Gamma_y + sigma_w^2 I)^-1 gamma_y` = (1.28, -0.49),
+/// 40 standard errors from `a`; the bias-compensated fit removes `sigma_w^2` from the
+/// diagonal and recovers `a`. Its spread is the plain fit's inflated by the noise (the
+/// measured residual variance is 1 + 0.25 (1 + 1.5^2 + 0.7^2) = 1.9 instead of 1, and the
+/// regressors' own noise adds about as much), so 10 plain SEs are about 5 of its own.
 #[test]
 fn bias_compensation_recovers_a_noisy_ar2() {
     let a: [f64; 2] = [1.5, -0.7];
@@ -50,13 +53,11 @@ fn ar2_fit_recovers_the_coefficients() {
     for seed in 0..3 {
         let series = ar_series(&a, 1.0, n, seed);
         let fit = fit_ar(&series, 2).unwrap();
-        for i in 0..2 {
+        for (i, (got, want)) in fit.coefficients.iter().zip(a).enumerate() {
             assert!(
-                (fit.coefficients[i] - a[i]).abs() < 4.0 * se,
-                "seed {seed}: a{} = {} vs {} (4 SE = {})",
+                (got - want).abs() < 4.0 * se,
+                "seed {seed}: a{} = {got} vs {want} (4 SE = {})",
                 i + 1,
-                fit.coefficients[i],
-                a[i],
                 4.0 * se
             );
         }
@@ -102,7 +103,7 @@ fn aic_picks_the_true_order_for_most_seeds() {
 #[test]
 fn a_pure_sinusoid_fits_ar2_exactly() {
     let w = 0.2_f64;
-    let series: Vec<f64> = (0..200).map(|t| 30.0 * (w * t as f64).sin()).collect();
+    let series: Vec<f64> = (0..200).map(|t| 30.0 * (w * f64::from(t)).sin()).collect();
     let fit = select_order_aic(&series, 4).unwrap();
     assert_eq!(fit.order(), 2);
     assert_relative_eq!(fit.coefficients[0], 2.0 * w.cos(), epsilon = 1e-6);
@@ -215,6 +216,39 @@ fn a_strongly_explosive_fit_is_rejected() {
         assert_eq!(
             kf.coefficients(),
             WarmupModel::ConstantVelocity.coefficients()
+        );
+    }
+}
+
+/// The refit's prior (towards the constant-velocity model) must yield to a motion that
+/// measures its own curvature. A 2 Hz sinusoid, 60 deg, 2 deg noise: the curvature
+/// direction `(1, -1)/sqrt 2` of the lag Gram has `N (A^2/2)(1 - cos w)` = 270 * 156 = 42000
+/// against the prior's weight `(sigma_v^2 + 6 sigma_w^2) / 0.05^2` = 9700, so the prior pulls
+/// 19% of the way to CV, and the data's SE there, sqrt(24 / 52000) = 0.02, is 3 SE = 26% of
+/// the CV-to-truth distance 0.17: the fit closes at least half of it.
+#[test]
+fn the_prior_yields_to_a_fast_motion() {
+    let w = 2.0 * std::f64::consts::PI * 2.0 / 30.0;
+    for seed in 0..3 {
+        let noise = white_noise(2.0, 300, seed);
+        let config = ArKalmanConfig {
+            coefficients: Coefficients::Fitted(FitConfig {
+                order: Order::Fixed(2),
+                ..FitConfig::default()
+            }),
+            sigma_v: SigmaV::Fixed(0.5),
+            sigma_w_deg: 2.0,
+            ..ArKalmanConfig::default()
+        };
+        let track: Vec<f64> = (0..300)
+            .map(|t| 60.0 * (w * t as f64).sin() + noise[t])
+            .collect();
+        let kf = run_track(config, &track);
+        let truth = 2.0 * w.cos();
+        let a1 = kf.coefficients()[0];
+        assert!(
+            (a1 - truth).abs() < 0.5 * (2.0 - truth),
+            "seed {seed}: a1 = {a1}, truth {truth}, CV 2"
         );
     }
 }

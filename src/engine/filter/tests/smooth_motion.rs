@@ -29,12 +29,12 @@ fn omega() -> f64 {
     2.0 * std::f64::consts::PI * 0.5 / FPS
 }
 
-/// sigma_w known (the true noise, "measured beforehand"), AR fitted by AIC over 1..=4 after
-/// a 1 s warm-up.
-fn fitted_config(sigma_v: SigmaV) -> ArKalmanConfig {
+/// sigma_w known (the true noise, "measured beforehand"), AR coefficients fitted after a
+/// 1 s warm-up.
+fn fitted_config(order: Order, sigma_v: SigmaV) -> ArKalmanConfig {
     ArKalmanConfig {
         coefficients: Coefficients::Fitted(FitConfig {
-            order: Order::Aic { max: 4 },
+            order,
             warmup_frames: WARM,
             ..FitConfig::default()
         }),
@@ -106,62 +106,97 @@ fn mean_std(var: &[f64], frames: std::ops::Range<usize>) -> f64 {
     (frames.clone().map(|t| var[t]).sum::<f64>() / frames.len() as f64).sqrt()
 }
 
-/// Checks one run; `filtered_share` bounds the filtered RMS as a share of the raw RMS.
-fn check(seed: u64, scene: &Scene, fitted: &Run, filtered_share: f64) {
-    let truth = &scene.truth;
-    let raw = rms(measured_frames().map(|t| scene.measured[t].unwrap() - truth[t]));
-    let filtered = rms(measured_frames().map(|t| fitted.estimate[t] - truth[t]));
-    assert!(
-        filtered < filtered_share * raw,
-        "seed {seed}: filtered RMS {filtered:.3} vs raw {raw:.3}"
-    );
+/// RMS errors of one run: (raw, filtered) over the measured frames after the warm-up,
+/// (hold-last-value, prediction) over the gap.
+struct Errors {
+    raw: f64,
+    filtered: f64,
+    hold: f64,
+    gap: f64,
+}
 
+fn errors(scene: &Scene, fitted: &Run) -> Errors {
+    let truth = &scene.truth;
     let last = scene.measured[GAP.start - 1].unwrap();
-    let hold = rms(GAP.map(|t| last - truth[t]));
+    let e = Errors {
+        raw: rms(measured_frames().map(|t| scene.measured[t].unwrap() - truth[t])),
+        filtered: rms(measured_frames().map(|t| fitted.estimate[t] - truth[t])),
+        hold: rms(GAP.map(|t| last - truth[t])),
+        gap: rms(GAP.map(|t| fitted.predicted[t] - truth[t])),
+    };
     let expected_hold =
         rms((0..GAP.len())
             .map(|k| AMPLITUDE_DEG * (std::f64::consts::PI * (k + 1) as f64 / FPS).sin()));
     // Only the last measurement's noise separates the two.
-    assert!((hold - expected_hold).abs() < 3.0 * NOISE_DEG);
-    let gap = rms(GAP.map(|t| fitted.predicted[t] - truth[t]));
-    let ideal_gap_std = mean_std(&ideal(scene).predicted_var, GAP);
-    assert!(
-        gap < 2.0 * ideal_gap_std && gap < hold / 3.0,
-        "seed {seed}: gap RMS {gap:.3}, ideal std {ideal_gap_std:.3}, hold {hold:.3}"
-    );
+    assert!((e.hold - expected_hold).abs() < 3.0 * NOISE_DEG);
     // Through the gap the filter knows it is guessing: the variance grows every frame.
-    let var = &fitted.predicted_var[GAP];
-    assert!(var.windows(2).all(|w| w[1] > w[0]));
+    assert!(fitted.predicted_var[GAP].windows(2).all(|w| w[1] > w[0]));
+    e
 }
 
-/// The paper's setting: sigma_v and sigma_w given, AR coefficients fitted on the track.
-/// The ideal filter's posterior std is 0.71 sigma_w (Riccati fixed point for this model);
-/// 0.85 allows for the fitted coefficients.
+/// The paper's setting: the order (2, a smooth motion), sigma_v and sigma_w given, the AR
+/// coefficients fitted on the track. The ideal filter's posterior std is 0.71 sigma_w
+/// (Riccati fixed point for this model); 0.85 allows for the fitted coefficients. Through
+/// the gap the prediction stays within 2 of the ideal filter's predicted std, and under a
+/// third of holding the last value (in a sweep of 40 seeds the worst was a fifth).
 #[test]
 fn filtering_a_smooth_motion_beats_the_raw_measurements_and_holding() {
     for seed in 0..6 {
         let scene = scene(seed);
-        let fitted = run(fitted_config(SigmaV::Fixed(SIGMA_V_DEG)), &scene.measured);
+        let config = fitted_config(Order::Fixed(2), SigmaV::Fixed(SIGMA_V_DEG));
+        let fitted = run(config, &scene.measured);
         assert!(!fitted.filter.is_warming_up());
-        check(seed, &scene, &fitted, 0.85);
+        let e = errors(&scene, &fitted);
+        assert!(
+            e.filtered < 0.85 * e.raw,
+            "seed {seed}: filtered RMS {:.3} vs raw {:.3}",
+            e.filtered,
+            e.raw
+        );
+        let ideal_std = mean_std(&ideal(&scene).predicted_var, GAP);
+        assert!(
+            e.gap < 2.0 * ideal_std && e.gap < e.hold / 3.0,
+            "seed {seed}: gap RMS {:.3}, ideal std {ideal_std:.3}, hold {:.3}",
+            e.gap,
+            e.hold
+        );
     }
 }
 
-/// sigma_v estimated from the residuals too. At this motion-to-noise ratio the estimate is
-/// poor: its standard error is about sqrt(2 / N) sigma_w^2 (1 + sum a_i^2) = 2 deg^2 for
-/// N = 270 rows (the residual of a measured series carries 6 sigma_w^2 of noise), so
-/// sigma_v comes out anywhere in 0.2-2 deg and the filter smooths less: the Riccati fixed
-/// point gives 0.88 sigma_w at sigma_v = sigma_w, hence the looser 0.9.
+/// Everything estimated: the order by AIC over 1..=4 and sigma_v from the residuals. At this
+/// motion-to-noise ratio sigma_v is poorly determined: the estimate's standard error is about
+/// sqrt(2 / N) sigma_w^2 (1 + sum a_i^2) = 2 deg^2 for N = 270 rows (a measured residual
+/// carries 6 sigma_w^2 of noise), so sigma_v comes out anywhere in 0.2-2 deg and the filter
+/// smooths less: the Riccati fixed point gives 0.88 sigma_w at sigma_v = sigma_w, hence 0.9.
+/// Through the gap the filter's own predicted std (from its estimated sigma_v) must cover
+/// the error within 2, and the prediction must beat holding by half (a sweep of 40 seeds:
+/// error/std at most 0.95, hold/error at least 2.5).
 #[test]
-fn filtering_with_sigma_v_from_the_fit_still_beats_raw_and_holding() {
-    for seed in 0..4 {
+fn filtering_with_everything_estimated_still_beats_raw_and_holding() {
+    for seed in 0..6 {
         let scene = scene(seed);
         let sigma_v = SigmaV::FromResiduals {
             warmup_deg: 1.0,
             min_deg: 0.2,
         };
-        let fitted = run(fitted_config(sigma_v), &scene.measured);
-        check(seed, &scene, &fitted, 0.9);
+        let fitted = run(
+            fitted_config(Order::Aic { max: 4 }, sigma_v),
+            &scene.measured,
+        );
+        let e = errors(&scene, &fitted);
+        assert!(
+            e.filtered < 0.9 * e.raw,
+            "seed {seed}: filtered RMS {:.3} vs raw {:.3}",
+            e.filtered,
+            e.raw
+        );
+        let own_std = mean_std(&fitted.predicted_var, GAP);
+        assert!(
+            e.gap < 2.0 * own_std && e.gap < e.hold / 2.0,
+            "seed {seed}: gap RMS {:.3}, own std {own_std:.3}, hold {:.3}",
+            e.gap,
+            e.hold
+        );
     }
 }
 
@@ -173,7 +208,8 @@ fn filtering_with_sigma_v_from_the_fit_still_beats_raw_and_holding() {
 fn the_smoother_beats_the_filter() {
     for seed in 0..6 {
         let scene = scene(seed);
-        let fitted = run(fitted_config(SigmaV::Fixed(SIGMA_V_DEG)), &scene.measured);
+        let config = fitted_config(Order::Fixed(2), SigmaV::Fixed(SIGMA_V_DEG));
+        let fitted = run(config, &scene.measured);
         let out = fitted.filter.smooth(&scene.measured).unwrap();
         let truth = &scene.truth;
         let gap = rms(GAP.map(|t| out.smoothed[t] - truth[t]));
@@ -191,19 +227,5 @@ fn the_smoother_beats_the_filter() {
         );
         // The last frame has no future: smoothed = filtered there.
         assert!((out.smoothed[FRAMES - 1] - out.filtered[FRAMES - 1]).abs() < 1e-12);
-    }
-}
-
-#[test]
-fn debug_fast() {
-    let sc = scene(0);
-    let mut filter = ArKalman::new(fitted_config(SigmaV::Fixed(SIGMA_V_DEG))).unwrap();
-    for t in 0..FRAMES {
-        let p = filter.predict();
-        match sc.measured[t] { Some(m) => filter.update(m).unwrap(), None => filter.skip() }
-        let e = filter.estimate() - sc.truth[t];
-        if t >= 25 && (t % 5 == 0 || e.abs() > 3.0) {
-            println!("DBG {t} pred {:.2} err {e:.2} order {} a {:?} fit {:?}", p - sc.truth[t], filter.order(), filter.coefficients(), filter.last_fit());
-        }
     }
 }
