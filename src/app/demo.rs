@@ -9,7 +9,7 @@ use std::thread::JoinHandle;
 use crate::engine::studio::{self, StudioConfig};
 
 /// Bump when the studio's output changes, so old caches are not reused.
-const DEMO_VERSION: u32 = 1;
+const DEMO_VERSION: u32 = 2;
 
 pub fn demo_dir() -> Option<PathBuf> {
     dirs::cache_dir().map(|d| d.join("voxarm").join(format!("demo-v{DEMO_VERSION}")))

@@ -13,6 +13,18 @@ pub fn ui(ui: &mut egui::Ui, loaded: &LoadedProject) {
         ),
         p.calibration.method.name()
     ));
+    let g = &p.grid;
+    ui.label(format!(
+        "Frames: {}{} · voxel grid {}x{}x{} at {} cm · carve: {:?} · initial pose: {}",
+        p.frame_count,
+        p.fps.map_or_else(String::new, |f| format!(" at {f} fps")),
+        g.dims[0],
+        g.dims[1],
+        g.dims[2],
+        g.voxel_cm,
+        p.carve.volume,
+        if p.initial_pose.is_some() { "set" } else { "not set" }
+    ));
     ui.add_space(8.0);
     egui::Grid::new("cameras")
         .striped(true)

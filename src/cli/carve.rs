@@ -7,8 +7,7 @@ use std::time::Instant;
 use serde_json::json;
 
 use super::Outcome;
-use crate::engine::carve::CameraMasks;
-use crate::engine::pipeline::FramePipeline;
+use crate::engine::pipeline::{FrameMasks, FramePipeline};
 use crate::engine::project::Project;
 
 #[derive(Debug, clap::Args)]
@@ -39,14 +38,9 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     let started = Instant::now();
     let hull = pipeline.carve(&masks)?;
     let carve_ms = started.elapsed().as_secs_f64() * 1e3;
-    let views: Vec<CameraMasks<'_>> = masks
-        .iter()
-        .map(|m| CameraMasks {
-            carve: &m.carve,
-            skin: m.skin.as_ref(),
-        })
-        .collect();
-    let blame = pipeline.carver.blame(&views, &pipeline.project.carve)?;
+    let blame = pipeline
+        .carver
+        .blame(&FrameMasks::views(&masks), &pipeline.project.carve)?;
     let coverage: Vec<f64> = (0..masks.len())
         .map(|c| pipeline.carver.coverage(&hull, c, &masks[c].carve))
         .collect();

@@ -62,6 +62,19 @@ pub struct FrameMasks {
     pub skin: Option<Mask>,
 }
 
+impl FrameMasks {
+    /// The carver's view of a frame's masks.
+    pub fn views(masks: &[FrameMasks]) -> Vec<CameraMasks<'_>> {
+        masks
+            .iter()
+            .map(|m| CameraMasks {
+                carve: &m.carve,
+                skin: m.skin.as_ref(),
+            })
+            .collect()
+    }
+}
+
 pub struct FramePipeline {
     pub project: Project,
     project_path: PathBuf,
@@ -197,14 +210,9 @@ impl FramePipeline {
     }
 
     pub fn carve(&self, masks: &[FrameMasks]) -> Result<Hull, PipelineError> {
-        let views: Vec<CameraMasks<'_>> = masks
-            .iter()
-            .map(|m| CameraMasks {
-                carve: &m.carve,
-                skin: m.skin.as_ref(),
-            })
-            .collect();
-        Ok(self.carver.carve(&views, &self.project.carve)?)
+        Ok(self
+            .carver
+            .carve(&FrameMasks::views(masks), &self.project.carve)?)
     }
 
     /// Decode, silhouettes and carve of one frame.

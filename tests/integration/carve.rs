@@ -397,3 +397,32 @@ fn bad_carve_input_gives_typed_errors() {
     ));
     let _ = scene::MARKER_RADIUS_CM;
 }
+
+#[test]
+fn a_camera_without_a_matrix_cannot_carve() {
+    use voxarm::engine::pipeline::{FramePipeline, PipelineError};
+    use voxarm::engine::project::{Project, ProjectCamera, ProjectError};
+    let project = Project::new(
+        "uncalibrated",
+        vec![ProjectCamera {
+            name: "front".into(),
+            image_size_px: [640, 480],
+            image_from_world: None,
+            distortion: RadialDistortion::default(),
+            correspondences: Vec::new(),
+            images: Default::default(),
+            silhouette: Default::default(),
+        }],
+    );
+    let Err(err) = FramePipeline::new(project, std::path::Path::new("p.json")) else {
+        panic!("an uncalibrated camera was accepted");
+    };
+    assert!(
+        matches!(
+            err,
+            PipelineError::Project(ProjectError::NotCalibrated { .. })
+        ),
+        "{err}"
+    );
+    assert!(err.to_string().contains("voxarm calibrate"), "{err}");
+}
