@@ -8,7 +8,9 @@ use std::path::{Path, PathBuf};
 
 use crate::engine::calib::{self, CalibReport};
 use crate::engine::project::Project;
+use crate::engine::target::Target;
 
+mod calibrate;
 mod demo;
 mod overview;
 
@@ -37,6 +39,7 @@ pub fn run(project: Option<PathBuf>) -> anyhow::Result<()> {
 pub struct LoadedProject {
     pub path: PathBuf,
     pub project: Project,
+    pub target: Target,
     /// Per camera: the solve from its clicks, or why it cannot be solved.
     pub calibration: Vec<Result<CalibReport, String>>,
 }
@@ -48,23 +51,48 @@ impl LoadedProject {
         let calibration = project
             .cameras
             .iter()
-            .map(|cam| {
-                calib::calibrate(
-                    &cam.name,
-                    cam.image_size_px,
-                    &target,
-                    &cam.correspondences,
-                    &project.calibration,
-                )
-                .map_err(|e| e.to_string())
-            })
+            .map(|cam| solve_camera(&project, &target, cam))
             .collect();
         Ok(Self {
             path: path.to_path_buf(),
             project,
+            target,
             calibration,
         })
     }
+
+    /// Solves camera `index` again from its clicks (after they changed).
+    pub fn recalibrate(&mut self, index: usize) {
+        if let (Some(cam), Some(slot)) = (
+            self.project.cameras.get(index),
+            self.calibration.get_mut(index),
+        ) {
+            *slot = solve_camera(&self.project, &self.target, cam);
+        }
+    }
+}
+
+fn solve_camera(
+    project: &Project,
+    target: &Target,
+    cam: &crate::engine::project::ProjectCamera,
+) -> Result<CalibReport, String> {
+    calib::calibrate(
+        &cam.name,
+        cam.image_size_px,
+        target,
+        &cam.correspondences,
+        &project.calibration,
+    )
+    .map_err(|e| e.to_string())
+}
+
+/// The panels of the central area.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Panel {
+    #[default]
+    Overview,
+    Calibrate,
 }
 
 pub struct WorkbenchApp {
@@ -73,6 +101,8 @@ pub struct WorkbenchApp {
     pub generating: Option<demo::DemoJob>,
     /// The last error, in words, for the status bar.
     pub status: String,
+    pub panel: Panel,
+    pub calibrate: calibrate::CalibratePanel,
 }
 
 impl WorkbenchApp {
@@ -82,11 +112,15 @@ impl WorkbenchApp {
                 status: format!("opened {}", path.display()),
                 loaded: Some(loaded),
                 generating: None,
+                panel: Panel::default(),
+                calibrate: Default::default(),
             },
             Err(e) => Self {
                 loaded: None,
                 generating: None,
                 status: format!("cannot open {}: {e:#}", path.display()),
+                panel: Panel::default(),
+                calibrate: Default::default(),
             },
         }
     }
@@ -98,6 +132,8 @@ impl WorkbenchApp {
                 loaded: None,
                 generating: None,
                 status: "no cache folder on this system: render a demo with `voxarm studio --out DIR` and open it with --project".into(),
+                panel: Panel::default(),
+                calibrate: Default::default(),
             };
         };
         let path = dir.join("project.json");
@@ -108,6 +144,8 @@ impl WorkbenchApp {
             loaded: None,
             status: format!("rendering the demo into {}", dir.display()),
             generating: Some(demo::DemoJob::start(dir)),
+            panel: Panel::default(),
+            calibrate: Default::default(),
         }
     }
 
@@ -147,14 +185,26 @@ impl eframe::App for WorkbenchApp {
         egui::Panel::bottom("status_bar").show(ui, |ui| {
             ui.label(&self.status);
         });
+        let mut command = calibrate::Command::None;
         egui::CentralPanel::default().show(ui, |ui| {
             if let Some(job) = &self.generating {
                 job.ui(ui);
             } else if let Some(loaded) = &self.loaded {
-                overview::ui(ui, loaded);
+                ui.horizontal(|ui| {
+                    ui.selectable_value(&mut self.panel, Panel::Overview, "Overview");
+                    ui.selectable_value(&mut self.panel, Panel::Calibrate, "Calibrate");
+                });
+                ui.separator();
+                match self.panel {
+                    Panel::Overview => overview::ui(ui, loaded),
+                    Panel::Calibrate => command = self.calibrate.ui(ui, loaded),
+                }
             } else {
                 ui.label("Open a project with `voxarm --project PATH/project.json`.");
             }
         });
+        if let Some(loaded) = &mut self.loaded {
+            command.apply(loaded);
+        }
     }
 }

@@ -23,7 +23,11 @@ pub fn ui(ui: &mut egui::Ui, loaded: &LoadedProject) {
         g.dims[2],
         g.voxel_cm,
         p.carve.volume,
-        if p.initial_pose.is_some() { "set" } else { "not set" }
+        if p.initial_pose.is_some() {
+            "set"
+        } else {
+            "not set"
+        }
     ));
     ui.add_space(8.0);
     egui::Grid::new("cameras")

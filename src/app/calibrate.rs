@@ -1,0 +1,452 @@
+//! The Calibrate panel: click the target's reference points on a camera's calibration image
+//! and see the solve from those clicks live.
+//!
+//! Image space: px, origin at the top-left corner of the image, x right, y down; pixel
+//! (i, j) covers [i, i + 1) x [j, j + 1), so its centre is (i + 0.5, j + 0.5). The view keeps
+//! one explicit transform, `image_from_screen` (egui points -> image px), so a click maps to
+//! image pixels exactly at any zoom. The panel owns only UI state; edits leave as a
+//! [`Command`] the App applies to the project.
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+
+use egui::emath::TSTransform;
+use egui::{Color32, PointerButton, Pos2, Rect, Sense, Stroke, Vec2, pos2, vec2};
+use glam::{DVec2, DVec3};
+
+use super::LoadedProject;
+use crate::engine::calib::{CalibReport, Correspondence};
+use crate::engine::project::{Project, ProjectCamera};
+
+/// Residual vectors are a pixel or two long: drawn this many times longer to be seen.
+const RESIDUAL_SCALE: f64 = 10.0;
+/// Length of the drawn world axes, cm (the cube's edge, so they read against it).
+const AXIS_LEN_CM: f64 = 50.0;
+/// Zoom per point of mouse-wheel scroll (about 1.1x per wheel notch of ~50 points).
+const ZOOM_PER_SCROLL_POINT: f32 = 0.002;
+/// Zoom limits, screen points per image pixel: from a thumbnail to single-pixel clicking.
+const MIN_ZOOM: f32 = 0.05;
+const MAX_ZOOM: f32 = 64.0;
+/// Radius of a click marker, screen points.
+const MARKER_RADIUS: f32 = 5.0;
+/// Width of the side column with the camera selector, points and report.
+const SIDE_WIDTH: f32 = 380.0;
+
+/// What the panel asks the App to change in the project.
+#[must_use]
+#[derive(Clone, Debug, PartialEq)]
+pub enum Command {
+    None,
+    /// Place (or move) the click of `point` in camera `camera` (index into the cameras).
+    SetClick {
+        camera: usize,
+        point: String,
+        pixel_px: [f64; 2],
+    },
+    /// Remove the click of `point` in camera `camera`.
+    DeleteClick {
+        camera: usize,
+        point: String,
+    },
+}
+
+impl Command {
+    /// Applies the command to the project in memory and re-solves that camera.
+    pub fn apply(self, loaded: &mut LoadedProject) {
+        let camera = match self {
+            Command::None => return,
+            Command::SetClick {
+                camera,
+                point,
+                pixel_px,
+            } => {
+                let Some(cam) = loaded.project.cameras.get_mut(camera) else {
+                    return;
+                };
+                match cam.correspondences.iter_mut().find(|c| c.point == point) {
+                    Some(c) => c.pixel_px = pixel_px,
+                    None => cam.correspondences.push(Correspondence { point, pixel_px }),
+                }
+                camera
+            }
+            Command::DeleteClick { camera, point } => {
+                let Some(cam) = loaded.project.cameras.get_mut(camera) else {
+                    return;
+                };
+                cam.correspondences.retain(|c| c.point != point);
+                camera
+            }
+        };
+        loaded.recalibrate(camera);
+    }
+}
+
+/// A camera's calibration image, loaded once.
+enum ImageSlot {
+    Loaded {
+        texture: egui::TextureHandle,
+        size_px: [usize; 2],
+    },
+    Missing(String),
+}
+
+pub struct CalibratePanel {
+    /// Index of the shown camera.
+    pub camera: usize,
+    /// The reference point the next click places.
+    pub selected_point: Option<String>,
+    /// egui screen points -> image px.
+    pub image_from_screen: TSTransform,
+    /// The camera the view was last fitted to (refit when the camera changes).
+    fitted_camera: Option<usize>,
+    images: HashMap<PathBuf, ImageSlot>,
+}
+
+impl Default for CalibratePanel {
+    fn default() -> Self {
+        Self {
+            camera: 0,
+            selected_point: None,
+            image_from_screen: TSTransform::IDENTITY,
+            fitted_camera: None,
+            images: HashMap::new(),
+        }
+    }
+}
+
+impl CalibratePanel {
+    /// Image px -> screen points.
+    pub fn screen_from_image(&self) -> TSTransform {
+        self.image_from_screen.inverse()
+    }
+
+    pub fn ui(&mut self, ui: &mut egui::Ui, loaded: &LoadedProject) -> Command {
+        let cameras = &loaded.project.cameras;
+        if cameras.is_empty() {
+            ui.label("This project has no cameras.");
+            return Command::None;
+        }
+        self.camera = self.camera.min(cameras.len() - 1);
+        let mut command = Command::None;
+        egui::Panel::left("calibrate_side")
+            .default_size(SIDE_WIDTH)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    command = self.side_ui(ui, loaded);
+                });
+            });
+        let image_command = self.image_ui(ui, loaded);
+        if image_command != Command::None {
+            command = image_command;
+        }
+        command
+    }
+
+    /// Camera selector, the reference points with their residuals, and the solve summary.
+    fn side_ui(&mut self, ui: &mut egui::Ui, loaded: &LoadedProject) -> Command {
+        let cameras = &loaded.project.cameras;
+        ui.horizontal(|ui| {
+            egui::ComboBox::from_label("Camera")
+                .selected_text(cameras[self.camera].name.as_str())
+                .show_ui(ui, |ui| {
+                    for (i, cam) in cameras.iter().enumerate() {
+                        ui.selectable_value(&mut self.camera, i, cam.name.as_str());
+                    }
+                });
+            if ui.button("Fit view").clicked() {
+                self.fitted_camera = None;
+            }
+        });
+        let cam = &cameras[self.camera];
+        let solve = loaded.calibration.get(self.camera);
+        let report = solve.and_then(|s| s.as_ref().ok());
+        match solve {
+            Some(Ok(r)) => summary_ui(ui, r),
+            Some(Err(e)) => {
+                ui.colored_label(ui.visuals().warn_fg_color, format!("No solve: {e}"));
+            }
+            None => {}
+        }
+        ui.separator();
+        ui.label("Choose a point, then click it on the image.");
+        let mut command = Command::None;
+        egui::Grid::new("calibrate_points")
+            .striped(true)
+            .num_columns(5)
+            .show(ui, |ui| {
+                for h in ["Point", "Placed", "Residual (px)", "Leave-one-out (px)", ""] {
+                    ui.strong(h);
+                }
+                ui.end_row();
+                for tp in &loaded.target.points {
+                    let selected = self.selected_point.as_deref() == Some(tp.name.as_str());
+                    if ui.selectable_label(selected, tp.name.as_str()).clicked() {
+                        self.selected_point = (!selected).then(|| tp.name.clone());
+                    }
+                    let placed = cam.correspondences.iter().any(|c| c.point == tp.name);
+                    ui.label(if placed { "yes" } else { "" });
+                    let pr = report.and_then(|r| r.points.iter().find(|p| p.point == tp.name));
+                    ui.label(pr.map_or_else(String::new, |p| format!("{:.2}", p.residual_px)));
+                    ui.label(
+                        pr.and_then(|p| p.loo_px)
+                            .map_or_else(String::new, |v| format!("{v:.2}")),
+                    );
+                    if placed && ui.button("Delete").clicked() {
+                        command = Command::DeleteClick {
+                            camera: self.camera,
+                            point: tp.name.clone(),
+                        };
+                    }
+                    ui.end_row();
+                }
+            });
+        command
+    }
+
+    /// The image with zoom, pan, clicking and the overlays.
+    fn image_ui(&mut self, ui: &mut egui::Ui, loaded: &LoadedProject) -> Command {
+        let cam = &loaded.project.cameras[self.camera];
+        let slot = self.image_slot(ui.ctx(), &loaded.path, cam);
+        let mut size_px = [cam.image_size_px[0] as usize, cam.image_size_px[1] as usize];
+        match slot {
+            ImageSlot::Loaded { size_px: s, .. } if *s != size_px => {
+                ui.colored_label(
+                    ui.visuals().warn_fg_color,
+                    format!(
+                        "The image is {}x{} but the project says {}x{}",
+                        s[0], s[1], size_px[0], size_px[1]
+                    ),
+                );
+                size_px = *s;
+            }
+            ImageSlot::Missing(why) => {
+                ui.colored_label(ui.visuals().warn_fg_color, why.as_str());
+            }
+            ImageSlot::Loaded { .. } => {}
+        }
+        ui.label(format!(
+            "Residual vectors drawn x{RESIDUAL_SCALE:.0}. Wheel: zoom · drag with the right or middle button (or the left with no point chosen): pan"
+        ));
+        let texture = match slot {
+            ImageSlot::Loaded { texture, .. } => Some(texture.id()),
+            ImageSlot::Missing(_) => None,
+        };
+        let (response, painter) = ui.allocate_painter(ui.available_size(), Sense::click_and_drag());
+        let canvas = response.rect;
+        let image_size = vec2(size_px[0] as f32, size_px[1] as f32);
+        if self.fitted_camera != Some(self.camera) {
+            self.image_from_screen = fit(canvas, image_size).inverse();
+            self.fitted_camera = Some(self.camera);
+        }
+        self.zoom_and_pan(ui, &response);
+
+        let screen_from_image = self.screen_from_image();
+        let image_rect = screen_from_image * Rect::from_min_size(Pos2::ZERO, image_size);
+        let painter = painter.with_clip_rect(canvas);
+        match texture {
+            Some(id) => {
+                painter.image(
+                    id,
+                    image_rect,
+                    Rect::from_min_max(pos2(0.0, 0.0), pos2(1.0, 1.0)),
+                    Color32::WHITE,
+                );
+            }
+            None => {
+                painter.rect_filled(image_rect, 0.0, Color32::from_gray(40));
+            }
+        }
+        let report = loaded
+            .calibration
+            .get(self.camera)
+            .and_then(|s| s.as_ref().ok());
+        if let Some(report) = report {
+            draw_solve(&painter, &screen_from_image, loaded, report);
+        }
+        self.draw_clicks(&painter, &screen_from_image, cam, report);
+
+        let Some(point) = &self.selected_point else {
+            return Command::None;
+        };
+        if !response.clicked() {
+            return Command::None;
+        }
+        let Some(pos) = response.interact_pointer_pos() else {
+            return Command::None;
+        };
+        let in_image = self.image_from_screen * pos;
+        let inside = (0.0..=image_size.x).contains(&in_image.x)
+            && (0.0..=image_size.y).contains(&in_image.y);
+        if !inside {
+            return Command::None;
+        }
+        Command::SetClick {
+            camera: self.camera,
+            point: point.clone(),
+            pixel_px: [f64::from(in_image.x), f64::from(in_image.y)],
+        }
+    }
+
+    fn zoom_and_pan(&mut self, ui: &egui::Ui, response: &egui::Response) {
+        let mut screen_from_image = self.screen_from_image();
+        if let Some(cursor) = response.hover_pos() {
+            let scroll = ui.input(|i| i.smooth_scroll_delta().y);
+            if scroll != 0.0 {
+                let factor = (scroll * ZOOM_PER_SCROLL_POINT).exp();
+                let new_scale = (screen_from_image.scaling * factor).clamp(MIN_ZOOM, MAX_ZOOM);
+                let factor = new_scale / screen_from_image.scaling;
+                // Zoom about the cursor: the image pixel under it stays under it.
+                let about_cursor = TSTransform::from_translation(cursor.to_vec2())
+                    * TSTransform::from_scaling(factor)
+                    * TSTransform::from_translation(-cursor.to_vec2());
+                screen_from_image = about_cursor * screen_from_image;
+            }
+        }
+        let panning = response.dragged_by(PointerButton::Secondary)
+            || response.dragged_by(PointerButton::Middle)
+            || (self.selected_point.is_none() && response.dragged_by(PointerButton::Primary));
+        if panning {
+            screen_from_image =
+                TSTransform::from_translation(response.drag_delta()) * screen_from_image;
+        }
+        self.image_from_screen = screen_from_image.inverse();
+    }
+
+    fn draw_clicks(
+        &self,
+        painter: &egui::Painter,
+        screen_from_image: &TSTransform,
+        cam: &ProjectCamera,
+        report: Option<&CalibReport>,
+    ) {
+        let text_color = Color32::from_rgb(255, 255, 160);
+        for c in &cam.correspondences {
+            let at = *screen_from_image * to_pos(DVec2::from(c.pixel_px));
+            let selected = self.selected_point.as_deref() == Some(c.point.as_str());
+            let color = if selected {
+                Color32::from_rgb(255, 120, 0)
+            } else {
+                Color32::YELLOW
+            };
+            painter.circle_stroke(at, MARKER_RADIUS, Stroke::new(2.0, color));
+            if let Some(p) = report.and_then(|r| r.points.iter().find(|p| p.point == c.point)) {
+                let clicked = DVec2::from(p.clicked_px);
+                let tip = clicked + (DVec2::from(p.projected_px) - clicked) * RESIDUAL_SCALE;
+                painter.line_segment(
+                    [at, *screen_from_image * to_pos(tip)],
+                    Stroke::new(2.0, Color32::from_rgb(255, 0, 255)),
+                );
+            }
+            painter.text(
+                at + vec2(MARKER_RADIUS + 2.0, -MARKER_RADIUS),
+                egui::Align2::LEFT_BOTTOM,
+                &c.point,
+                egui::FontId::proportional(11.0),
+                text_color,
+            );
+        }
+    }
+
+    /// The loaded image for this camera, reading the file the first time it is asked for.
+    fn image_slot(
+        &mut self,
+        ctx: &egui::Context,
+        project_path: &std::path::Path,
+        cam: &ProjectCamera,
+    ) -> &ImageSlot {
+        let Some(stored) = &cam.images.calibration else {
+            let key = PathBuf::from(format!("<none>/{}", cam.name));
+            return self.images.entry(key).or_insert_with(|| {
+                ImageSlot::Missing(format!(
+                    "Camera '{}' has no calibration image in the project; clicks are drawn on a blank canvas",
+                    cam.name
+                ))
+            });
+        };
+        let path = Project::resolve(project_path, stored);
+        self.images
+            .entry(path.clone())
+            .or_insert_with(|| load_image(ctx, &path))
+    }
+}
+
+fn load_image(ctx: &egui::Context, path: &std::path::Path) -> ImageSlot {
+    match image::open(path) {
+        Ok(img) => {
+            let rgba = img.to_rgba8();
+            let size_px = [rgba.width() as usize, rgba.height() as usize];
+            let color = egui::ColorImage::from_rgba_unmultiplied(size_px, rgba.as_raw());
+            let options = egui::TextureOptions {
+                // Nearest when zoomed in, so single pixels can be aimed at.
+                magnification: egui::TextureFilter::Nearest,
+                ..egui::TextureOptions::LINEAR
+            };
+            let texture = ctx.load_texture(path.display().to_string(), color, options);
+            ImageSlot::Loaded { texture, size_px }
+        }
+        Err(e) => ImageSlot::Missing(format!(
+            "Cannot read the calibration image {}: {e}",
+            path.display()
+        )),
+    }
+}
+
+/// The transform that shows the whole image centred in `canvas` (screen_from_image).
+fn fit(canvas: Rect, image_size: Vec2) -> TSTransform {
+    let scale = (canvas.width() / image_size.x)
+        .min(canvas.height() / image_size.y)
+        .clamp(MIN_ZOOM, MAX_ZOOM);
+    let offset = canvas.center() - image_size * scale / 2.0;
+    TSTransform::new(offset.to_vec2(), scale)
+}
+
+fn summary_ui(ui: &mut egui::Ui, r: &CalibReport) {
+    ui.label(format!(
+        "RMS {:.3} px · max {:.3} px · condition {:.3e}",
+        r.rms_px, r.max_px, r.condition
+    ));
+    if let Some(s) = r.center_sigma_cm {
+        ui.label(format!("Camera centre uncertainty ±{s:.2} cm"));
+    }
+}
+
+/// The target's edges and the world axes, through the solved camera.
+fn draw_solve(
+    painter: &egui::Painter,
+    screen_from_image: &TSTransform,
+    loaded: &LoadedProject,
+    report: &CalibReport,
+) {
+    let project = |p: DVec3| {
+        report
+            .camera
+            .project(p)
+            .map(|px| *screen_from_image * to_pos(px))
+    };
+    let edge = Stroke::new(1.5, Color32::from_rgb(0, 220, 255));
+    let points = &loaded.target.points;
+    for &(a, b) in &loaded.target.edges {
+        let (Some(pa), Some(pb)) = (points.get(a), points.get(b)) else {
+            continue;
+        };
+        if let (Some(sa), Some(sb)) = (project(pa.in_world_cm), project(pb.in_world_cm)) {
+            painter.line_segment([sa, sb], edge);
+        }
+    }
+    let Some(origin) = project(DVec3::ZERO) else {
+        return;
+    };
+    for (axis, color) in [
+        (DVec3::X, Color32::RED),
+        (DVec3::Y, Color32::GREEN),
+        (DVec3::Z, Color32::from_rgb(40, 80, 255)),
+    ] {
+        if let Some(tip) = project(axis * AXIS_LEN_CM) {
+            painter.line_segment([origin, tip], Stroke::new(3.0, color));
+        }
+    }
+}
+
+fn to_pos(px: DVec2) -> Pos2 {
+    pos2(px.x as f32, px.y as f32)
+}

@@ -1,0 +1,182 @@
+//! The Calibrate panel, driven headless with egui_kittest (no GPU: no `.wgpu()`).
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+use std::sync::atomic::AtomicBool;
+
+use egui::{Modifiers, PointerButton, pos2};
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use voxarm::app::WorkbenchApp;
+use voxarm::engine::project::Project;
+use voxarm::engine::studio::{self, StudioConfig};
+
+/// Screen positions are f32 points: a round trip image px -> screen -> image px at a few
+/// hundred px loses ~1e-4 px; a hundred times that is still far below a pixel.
+const PIXEL_TOL_PX: f64 = 1e-2;
+
+/// One studio render (1 frame, 4 cameras) shared by the tests of this binary.
+fn studio_dir() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = std::env::temp_dir().join(format!("voxarm-app-calibrate-{}", std::process::id()));
+        let config = StudioConfig {
+            frames: 1,
+            ..Default::default()
+        };
+        studio::generate(&config, &dir, &|_, _| {}, &AtomicBool::new(false))
+            .expect("the studio renders a one-frame project");
+        dir
+    })
+}
+
+fn harness(project: &Path) -> Harness<'static, WorkbenchApp> {
+    let path = project.to_path_buf();
+    let mut harness = Harness::builder()
+        .with_size([1200.0, 800.0])
+        .build_eframe(move |_cc| WorkbenchApp::open(&path));
+    harness.run();
+    harness.get_by_label("Calibrate").click();
+    harness.run();
+    harness
+}
+
+fn click_at(harness: &mut Harness<'_, WorkbenchApp>, pos: egui::Pos2) {
+    harness.hover_at(pos);
+    for pressed in [true, false] {
+        harness.event(egui::Event::PointerButton {
+            pos,
+            button: PointerButton::Primary,
+            pressed,
+            modifiers: Modifiers::default(),
+        });
+    }
+    harness.run();
+}
+
+#[test]
+fn clicking_the_image_places_the_selected_point() {
+    let mut harness = harness(&studio_dir().join("project.json"));
+    assert!(
+        harness.state().loaded.is_some(),
+        "{}",
+        harness.state().status
+    );
+    assert!(
+        harness
+            .query_by_label_contains("Cannot read the calibration image")
+            .is_none(),
+        "the studio's calibration image loads"
+    );
+    harness.get_by_label("corner_000").click();
+    harness.run();
+    assert_eq!(
+        harness.state().calibrate.selected_point.as_deref(),
+        Some("corner_000")
+    );
+
+    // Aim at where the current solve puts the corner, through the panel's view transform.
+    let (wanted_px, screen) = {
+        let app = harness.state();
+        let loaded = app.loaded.as_ref().expect("project loaded");
+        let report = loaded.calibration[0]
+            .as_ref()
+            .expect("the studio's clicks solve camera 0");
+        let corner = loaded.target.point("corner_000").expect("cube corner");
+        // A few px off the solve's projection, so the old click cannot pass for the new one.
+        let px = report
+            .camera
+            .project(corner.in_world_cm)
+            .expect("the corner is in front of the camera")
+            + glam::DVec2::new(3.25, -2.5);
+        let screen = app.calibrate.screen_from_image() * pos2(px.x as f32, px.y as f32);
+        // The view starts fitted into the window.
+        assert!(
+            (0.0..1200.0).contains(&screen.x) && (0.0..800.0).contains(&screen.y),
+            "{screen:?}"
+        );
+        // What the panel will compute from that screen position (f32 rounding included).
+        let back = app.calibrate.image_from_screen * screen;
+        assert!((f64::from(back.x) - px.x).abs() < PIXEL_TOL_PX);
+        assert!((f64::from(back.y) - px.y).abs() < PIXEL_TOL_PX);
+        (px, screen)
+    };
+    click_at(&mut harness, screen);
+
+    let app = harness.state();
+    let loaded = app.loaded.as_ref().expect("project loaded");
+    let cam = &loaded.project.cameras[0];
+    let click = cam
+        .correspondences
+        .iter()
+        .find(|c| c.point == "corner_000")
+        .expect("corner_000 has a click");
+    assert!(
+        (click.pixel_px[0] - wanted_px.x).abs() < PIXEL_TOL_PX,
+        "{click:?}"
+    );
+    assert!(
+        (click.pixel_px[1] - wanted_px.y).abs() < PIXEL_TOL_PX,
+        "{click:?}"
+    );
+    assert_eq!(
+        cam.correspondences
+            .iter()
+            .filter(|c| c.point == "corner_000")
+            .count(),
+        1,
+        "a point has one click per camera"
+    );
+    // The camera was solved again from the new click.
+    let report = loaded.calibration[0].as_ref().expect("still solvable");
+    let p = report
+        .points
+        .iter()
+        .find(|p| p.point == "corner_000")
+        .expect("corner_000 in the report");
+    assert_eq!(p.clicked_px, click.pixel_px);
+}
+
+#[test]
+fn delete_removes_a_click() {
+    let mut harness = harness(&studio_dir().join("project.json"));
+    let before = harness
+        .state()
+        .loaded
+        .as_ref()
+        .expect("loaded")
+        .project
+        .cameras[0]
+        .correspondences
+        .clone();
+    harness
+        .get_all_by_label("Delete")
+        .next()
+        .expect("a placed point has a Delete button")
+        .click();
+    harness.run();
+    let after = &harness
+        .state()
+        .loaded
+        .as_ref()
+        .expect("loaded")
+        .project
+        .cameras[0]
+        .correspondences;
+    assert_eq!(after.len() + 1, before.len());
+}
+
+#[test]
+fn a_missing_image_is_reported_in_words() {
+    let dir = studio_dir();
+    let mut project = Project::load(&dir.join("project.json")).expect("studio project");
+    project.cameras[0].images.calibration = Some(PathBuf::from("images/no_such_file.png"));
+    let path = dir.join("project_missing_image.json");
+    project.save(&path).expect("save the edited project");
+    let harness = harness(&path);
+    assert!(
+        harness
+            .query_by_label_contains("Cannot read the calibration image")
+            .is_some()
+    );
+}
