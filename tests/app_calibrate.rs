@@ -180,3 +180,32 @@ fn a_missing_image_is_reported_in_words() {
             .is_some()
     );
 }
+
+#[test]
+fn save_writes_the_edited_clicks_and_keeps_a_backup() {
+    // A copy beside the original, so the image paths still resolve and the other tests keep
+    // their project.
+    let path = studio_dir().join("project_save_test.json");
+    std::fs::copy(studio_dir().join("project.json"), &path).unwrap();
+    let before = Project::load(&path).unwrap().cameras[0]
+        .correspondences
+        .len();
+    let mut harness = harness(&path);
+    harness
+        .get_all_by_label("Delete")
+        .next()
+        .expect("a placed point has a Delete button")
+        .click();
+    harness.run();
+    harness.get_by_label("Save").click();
+    harness.run();
+    let saved = Project::load(&path).unwrap();
+    assert_eq!(saved.cameras[0].correspondences.len() + 1, before);
+    let backup = Project::load(&voxarm::engine::fsutil::backup_path(&path)).unwrap();
+    assert_eq!(backup.cameras[0].correspondences.len(), before);
+    assert!(
+        harness.state().status.starts_with("saved"),
+        "{}",
+        harness.state().status
+    );
+}

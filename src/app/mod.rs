@@ -149,6 +149,17 @@ impl WorkbenchApp {
         }
     }
 
+    /// Writes the project (with the clicks edited here) atomically, keeping a `.bak`.
+    pub fn save(&mut self) {
+        let Some(loaded) = &self.loaded else {
+            return;
+        };
+        self.status = match loaded.project.save(&loaded.path) {
+            Ok(()) => format!("saved {}", loaded.path.display()),
+            Err(e) => format!("not saved: {e}"),
+        };
+    }
+
     fn poll_demo(&mut self) {
         let Some(job) = &mut self.generating else {
             return;
@@ -167,12 +178,14 @@ impl WorkbenchApp {
 impl eframe::App for WorkbenchApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         self.poll_demo();
+        let mut save = false;
         egui::Panel::top("top_bar").show(ui, |ui| {
             ui.horizontal(|ui| {
                 ui.heading("voxarm");
                 ui.separator();
                 match &self.loaded {
                     Some(l) => {
+                        save = ui.button("Save").clicked();
                         ui.label(format!("Project: {}", l.project.name));
                         ui.weak(l.path.display().to_string());
                     }
@@ -182,6 +195,9 @@ impl eframe::App for WorkbenchApp {
                 }
             });
         });
+        if save {
+            self.save();
+        }
         egui::Panel::bottom("status_bar").show(ui, |ui| {
             ui.label(&self.status);
         });
