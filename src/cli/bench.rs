@@ -15,6 +15,7 @@ use crate::engine::fit;
 use crate::engine::model::MatchScorer;
 use crate::engine::pipeline::FramePipeline;
 use crate::engine::project::Project;
+use crate::engine::track::median;
 
 /// Frames run untimed first (caches, thread pool, page faults).
 const WARM_UP_FRAMES: usize = 3;
@@ -29,19 +30,6 @@ pub struct Args {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
-}
-
-pub fn median(values: &mut [f64]) -> f64 {
-    if values.is_empty() {
-        return f64::NAN;
-    }
-    values.sort_by(f64::total_cmp);
-    let n = values.len();
-    if n % 2 == 1 {
-        values[n / 2]
-    } else {
-        (values[n / 2 - 1] + values[n / 2]) / 2.0
-    }
 }
 
 fn ms_since(t: Instant) -> f64 {

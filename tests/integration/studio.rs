@@ -7,7 +7,7 @@ use std::sync::atomic::AtomicBool;
 use glam::DVec3;
 
 use voxarm::engine::calib::{self, CalibConfig};
-use voxarm::engine::camera::{Camera, matrix_from_rows};
+use voxarm::engine::camera::Camera;
 use voxarm::engine::pose::Side;
 use voxarm::engine::project::{Project, frame_path};
 use voxarm::engine::studio::disturb;
@@ -30,18 +30,7 @@ fn run(config: &StudioConfig, dir: &Path) -> studio::StudioSummary {
 }
 
 fn truth_cameras(truth: &Truth) -> Vec<Camera> {
-    truth
-        .cameras
-        .iter()
-        .map(|c| {
-            Camera::new(
-                &c.name,
-                c.image_size_px,
-                matrix_from_rows(&c.image_from_world),
-            )
-            .unwrap()
-        })
-        .collect()
+    truth.cameras.iter().map(|c| c.camera().unwrap()).collect()
 }
 
 /// Skin under the studio's light: clearly more red than blue and than green; the blue room

@@ -162,12 +162,18 @@ impl Runner {
     }
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    if v.is_empty() {
-        return 0.0;
+/// Median of timings (NaN when empty), shared by `track` and `voxarm bench`.
+pub fn median(values: &mut [f64]) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
     }
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    if n % 2 == 1 {
+        values[n / 2]
+    } else {
+        (values[n / 2 - 1] + values[n / 2]) / 2.0
+    }
 }
 
 /// Tracks the pipeline's sequence with the filter on and/or off (`modes`).
@@ -269,15 +275,15 @@ pub fn track(
         }
         progress(index - initial.frame + 1, total);
     }
-    let pipeline_ms = median(pipeline_ms);
+    let pipeline_ms = median(&mut pipeline_ms);
     Ok(runners
         .into_iter()
         .zip(modes)
-        .map(|(r, &kalman)| TrackRun {
+        .map(|(mut r, &kalman)| TrackRun {
             kalman,
+            fit_ms: median(&mut r.fit_ms),
+            filter_ms: median(&mut r.filter_ms),
             frames: r.frames,
-            fit_ms: median(r.fit_ms),
-            filter_ms: median(r.filter_ms),
             pipeline_ms,
         })
         .collect())
