@@ -14,8 +14,8 @@ use egui::emath::TSTransform;
 use egui::{Color32, PointerButton, Pos2, Rect, Sense, Stroke, Vec2, pos2, vec2};
 use glam::{DVec2, DVec3};
 
-use super::LoadedProject;
-use crate::engine::calib::{CalibReport, Correspondence};
+use super::document::Document as LoadedProject;
+use crate::engine::calib::{CalibConfig, CalibReport, Correspondence, Method};
 use crate::engine::project::{Project, ProjectCamera};
 
 /// Residual vectors are a pixel or two long: drawn this many times longer to be seen.
@@ -29,6 +29,13 @@ const MIN_ZOOM: f32 = 0.05;
 const MAX_ZOOM: f32 = 64.0;
 /// Radius of a click marker, screen points.
 const MARKER_RADIUS: f32 = 5.0;
+/// Magnification of the loupe, screen points per image pixel on top of nothing: at 8 one
+/// image pixel is a clear square, and the 21 px around the cursor fill the loupe.
+const LOUPE_ZOOM: f32 = 8.0;
+/// Side of the loupe, screen points.
+const LOUPE_SIZE: f32 = 168.0;
+/// A left press this close to a marker (screen points) grabs it to drag it.
+const GRAB_RADIUS: f32 = 2.0 * MARKER_RADIUS;
 /// Width of the side column with the camera selector, points and report.
 const SIDE_WIDTH: f32 = 380.0;
 
@@ -48,36 +55,36 @@ pub enum Command {
         camera: usize,
         point: String,
     },
+    /// The solver and its options (all cameras).
+    SetSolver(CalibConfig),
 }
 
 impl Command {
-    /// Applies the command to the project in memory and re-solves that camera.
-    pub fn apply(self, loaded: &mut LoadedProject) {
-        let camera = match self {
-            Command::None => return,
+    /// Applies the command to the project as one undoable edit (the document re-solves
+    /// the camera). Moving the same point again within a drag merges into one undo step.
+    pub fn apply(self, doc: &mut LoadedProject) {
+        match self {
+            Command::None => {}
             Command::SetClick {
                 camera,
                 point,
                 pixel_px,
-            } => {
-                let Some(cam) = loaded.project.cameras.get_mut(camera) else {
+            } => doc.edit(&format!("click {camera} {point}"), |p| {
+                let Some(cam) = p.cameras.get_mut(camera) else {
                     return;
                 };
                 match cam.correspondences.iter_mut().find(|c| c.point == point) {
                     Some(c) => c.pixel_px = pixel_px,
                     None => cam.correspondences.push(Correspondence { point, pixel_px }),
                 }
-                camera
-            }
-            Command::DeleteClick { camera, point } => {
-                let Some(cam) = loaded.project.cameras.get_mut(camera) else {
-                    return;
-                };
-                cam.correspondences.retain(|c| c.point != point);
-                camera
-            }
-        };
-        loaded.recalibrate(camera);
+            }),
+            Command::DeleteClick { camera, point } => doc.edit("delete click", |p| {
+                if let Some(cam) = p.cameras.get_mut(camera) {
+                    cam.correspondences.retain(|c| c.point != point);
+                }
+            }),
+            Command::SetSolver(config) => doc.edit("solver", |p| p.calibration = config),
+        }
     }
 }
 
@@ -99,6 +106,10 @@ pub struct CalibratePanel {
     pub image_from_screen: TSTransform,
     /// The camera the view was last fitted to (refit when the camera changes).
     fitted_camera: Option<usize>,
+    /// The click being dragged to a new place (left drag that started on its marker).
+    dragging: Option<String>,
+    /// Show the magnifier loupe under the cursor.
+    pub loupe: bool,
     images: HashMap<PathBuf, ImageSlot>,
 }
 
@@ -109,6 +120,8 @@ impl Default for CalibratePanel {
             selected_point: None,
             image_from_screen: TSTransform::IDENTITY,
             fitted_camera: None,
+            dragging: None,
+            loupe: true,
             images: HashMap::new(),
         }
     }
@@ -156,7 +169,22 @@ impl CalibratePanel {
             if ui.button("Fit view").clicked() {
                 self.fitted_camera = None;
             }
+            ui.checkbox(&mut self.loupe, "Loupe");
         });
+        let mut solver = loaded.project.calibration;
+        ui.horizontal(|ui| {
+            ui.label("Solver");
+            for m in Method::ALL {
+                ui.selectable_value(&mut solver.method, m, m.name());
+            }
+        });
+        if solver.method == Method::Refined {
+            ui.checkbox(&mut solver.distortion, "Estimate radial distortion (k1, k2)");
+        } else {
+            solver.distortion = false;
+        }
+        let solver_command =
+            (solver != loaded.project.calibration).then_some(Command::SetSolver(solver));
         let cam = &cameras[self.camera];
         let solve = loaded.calibration.get(self.camera);
         let report = solve.and_then(|s| s.as_ref().ok());
@@ -169,7 +197,7 @@ impl CalibratePanel {
         }
         ui.separator();
         ui.label("Choose a point, then click it on the image.");
-        let mut command = Command::None;
+        let mut command = solver_command.unwrap_or(Command::None);
         egui::Grid::new("calibrate_points")
             .striped(true)
             .num_columns(5)
@@ -238,6 +266,7 @@ impl CalibratePanel {
             self.image_from_screen = fit(canvas, image_size).inverse();
             self.fitted_camera = Some(self.camera);
         }
+        let drag_command = self.drag_click(&response, cam);
         self.zoom_and_pan(ui, &response);
 
         let screen_from_image = self.screen_from_image();
@@ -264,6 +293,14 @@ impl CalibratePanel {
             draw_solve(&painter, &screen_from_image, loaded, report);
         }
         self.draw_clicks(&painter, &screen_from_image, cam, report);
+        if self.loupe
+            && let (Some(id), Some(cursor)) = (texture, response.hover_pos())
+        {
+            draw_loupe(&painter, canvas, id, image_size, self.image_from_screen * cursor, cursor);
+        }
+        if drag_command != Command::None {
+            return drag_command;
+        }
 
         let Some(point) = &self.selected_point else {
             return Command::None;
@@ -304,12 +341,52 @@ impl CalibratePanel {
         }
         let panning = response.dragged_by(PointerButton::Secondary)
             || response.dragged_by(PointerButton::Middle)
-            || (self.selected_point.is_none() && response.dragged_by(PointerButton::Primary));
+            || (self.selected_point.is_none()
+                && self.dragging.is_none()
+                && response.dragged_by(PointerButton::Primary));
         if panning {
             screen_from_image =
                 TSTransform::from_translation(response.drag_delta()) * screen_from_image;
         }
         self.image_from_screen = screen_from_image.inverse();
+    }
+
+    /// Left drag that starts on a click's marker moves that click (and selects its point).
+    fn drag_click(&mut self, response: &egui::Response, cam: &ProjectCamera) -> Command {
+        if response.drag_started_by(PointerButton::Primary)
+            && let Some(press) = response.interact_pointer_pos()
+        {
+            let screen_from_image = self.screen_from_image();
+            self.dragging = cam
+                .correspondences
+                .iter()
+                .map(|c| {
+                    let at = screen_from_image * to_pos(DVec2::from(c.pixel_px));
+                    (at.distance(press), c)
+                })
+                .filter(|(d, _)| *d <= GRAB_RADIUS)
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .map(|(_, c)| c.point.clone());
+            if self.dragging.is_some() {
+                self.selected_point.clone_from(&self.dragging);
+            }
+        }
+        if response.drag_stopped() {
+            self.dragging = None;
+            return Command::None;
+        }
+        let (Some(point), Some(pos)) = (&self.dragging, response.interact_pointer_pos()) else {
+            return Command::None;
+        };
+        if !response.dragged_by(PointerButton::Primary) {
+            return Command::None;
+        }
+        let in_image = self.image_from_screen * pos;
+        Command::SetClick {
+            camera: self.camera,
+            point: point.clone(),
+            pixel_px: [f64::from(in_image.x), f64::from(in_image.y)],
+        }
     }
 
     fn draw_clicks(
@@ -449,4 +526,46 @@ fn draw_solve(
 
 fn to_pos(px: DVec2) -> Pos2 {
     pos2(px.x as f32, px.y as f32)
+}
+
+/// The magnifier: the image around `at_px` enlarged [`LOUPE_ZOOM`] times in a square next to
+/// the cursor (kept inside the canvas), with a crosshair on the pixel under the cursor.
+fn draw_loupe(
+    painter: &egui::Painter,
+    canvas: Rect,
+    texture: egui::TextureId,
+    image_size: Vec2,
+    at_px: Pos2,
+    cursor: Pos2,
+) {
+    let half_px = LOUPE_SIZE / LOUPE_ZOOM / 2.0;
+    let uv = Rect::from_min_max(
+        pos2((at_px.x - half_px) / image_size.x, (at_px.y - half_px) / image_size.y),
+        pos2((at_px.x + half_px) / image_size.x, (at_px.y + half_px) / image_size.y),
+    );
+    let gap = vec2(24.0, -24.0 - LOUPE_SIZE);
+    let mut min = cursor + gap;
+    if min.x + LOUPE_SIZE > canvas.max.x {
+        min.x = cursor.x - 24.0 - LOUPE_SIZE;
+    }
+    if min.y < canvas.min.y {
+        min.y = cursor.y + 24.0;
+    }
+    let rect = Rect::from_min_size(min, Vec2::splat(LOUPE_SIZE));
+    painter.rect_filled(rect, 0.0, Color32::from_gray(20));
+    painter.image(texture, rect, uv, Color32::WHITE);
+    let c = rect.center();
+    let cross = Stroke::new(1.0, Color32::from_rgb(255, 60, 60));
+    painter.line_segment([pos2(rect.min.x, c.y), pos2(c.x - 4.0, c.y)], cross);
+    painter.line_segment([pos2(c.x + 4.0, c.y), pos2(rect.max.x, c.y)], cross);
+    painter.line_segment([pos2(c.x, rect.min.y), pos2(c.x, c.y - 4.0)], cross);
+    painter.line_segment([pos2(c.x, c.y + 4.0), pos2(c.x, rect.max.y)], cross);
+    painter.rect_stroke(rect, 0.0, Stroke::new(1.5, Color32::WHITE), egui::StrokeKind::Outside);
+    painter.text(
+        rect.left_bottom() + vec2(4.0, -4.0),
+        egui::Align2::LEFT_BOTTOM,
+        format!("{:.1}, {:.1} px", at_px.x, at_px.y),
+        egui::FontId::monospace(11.0),
+        Color32::WHITE,
+    );
 }

@@ -1,90 +1,66 @@
 //! The workbench: an eframe window over the engine.
 //!
-//! This first version shows which project is loaded and its cameras' calibration state
-//! (solved live from the stored clicks); the interactive panels build on it. With no project
-//! given it opens the built-in demo, rendering it by the studio on first run.
+//! The App owns the open [`Document`] (project, derived calibration, undo history,
+//! autosave), the frame worker that processes the current frame off the UI thread, the
+//! long-running jobs (studio rendering, tracking) and one struct per panel. Panels own only
+//! UI state and return `#[must_use]` commands that the App applies after drawing. With no
+//! project given the workbench opens the built-in demo, rendering it on first run.
 
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
-use crate::engine::calib::{self, CalibReport};
-use crate::engine::project::Project;
-use crate::engine::target::Target;
+use egui::{Color32, Key, KeyboardShortcut, Modifiers};
 
-mod calibrate;
+pub mod calibrate;
 mod demo;
+pub mod document;
+pub mod files;
+pub mod frame_worker;
+pub mod jobs;
 mod overview;
+pub mod pose;
+pub mod silhouettes;
+pub mod track;
+pub mod viewport;
+pub mod views;
+pub mod volume;
+
+pub use document::Document;
+use files::{Dialogs, Purpose, Recent};
+use frame_worker::{FrameData, FrameWorker, Request};
+use jobs::Job;
+use viewport::Viewport;
+use views::FrameTextures;
+
+/// The autosave side file is written at most this often while there are unsaved changes.
+const AUTOSAVE_EVERY: Duration = Duration::from_secs(2);
+/// Frame rate of playback when the project does not say.
+const DEFAULT_FPS: f64 = 30.0;
+/// How often the UI looks for the worker's answer while it is busy.
+const WORKER_POLL: Duration = Duration::from_millis(30);
 
 /// Opens the workbench window (blocks until it is closed).
 pub fn run(project: Option<PathBuf>) -> anyhow::Result<()> {
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_title("voxarm")
-            .with_inner_size([1280.0, 800.0]),
+            .with_inner_size([1400.0, 860.0]),
         ..Default::default()
     };
     eframe::run_native(
         "voxarm",
         options,
-        Box::new(move |_cc| {
-            Ok(Box::new(match project {
-                Some(path) => WorkbenchApp::open(&path),
-                None => WorkbenchApp::demo(),
-            }))
+        Box::new(move |cc| {
+            let viewport = Viewport::new(cc.wgpu_render_state.as_ref());
+            let mut app = WorkbenchApp::new(viewport, Recent::load_user());
+            match project {
+                Some(path) => app.open_path(&path),
+                None => app.open_demo(),
+            }
+            Ok(Box::new(app))
         }),
     )
     .map_err(|e| anyhow::anyhow!("cannot open the workbench window: {e}"))
-}
-
-/// A loaded project with what the workbench derived from it.
-pub struct LoadedProject {
-    pub path: PathBuf,
-    pub project: Project,
-    pub target: Target,
-    /// Per camera: the solve from its clicks, or why it cannot be solved.
-    pub calibration: Vec<Result<CalibReport, String>>,
-}
-
-impl LoadedProject {
-    pub fn load(path: &Path) -> anyhow::Result<Self> {
-        let project = Project::load(path)?;
-        let target = project.load_target(path)?;
-        let calibration = project
-            .cameras
-            .iter()
-            .map(|cam| solve_camera(&project, &target, cam))
-            .collect();
-        Ok(Self {
-            path: path.to_path_buf(),
-            project,
-            target,
-            calibration,
-        })
-    }
-
-    /// Solves camera `index` again from its clicks (after they changed).
-    pub fn recalibrate(&mut self, index: usize) {
-        if let (Some(cam), Some(slot)) = (
-            self.project.cameras.get(index),
-            self.calibration.get_mut(index),
-        ) {
-            *slot = solve_camera(&self.project, &self.target, cam);
-        }
-    }
-}
-
-fn solve_camera(
-    project: &Project,
-    target: &Target,
-    cam: &crate::engine::project::ProjectCamera,
-) -> Result<CalibReport, String> {
-    calib::calibrate(
-        &cam.name,
-        cam.image_size_px,
-        target,
-        &cam.correspondences,
-        &project.calibration,
-    )
-    .map_err(|e| e.to_string())
 }
 
 /// The panels of the central area.
@@ -93,134 +69,425 @@ pub enum Panel {
     #[default]
     Overview,
     Calibrate,
+    Silhouettes,
+    Volume,
+    Pose,
+    Track,
+}
+
+impl Panel {
+    pub const ALL: [Panel; 6] = [
+        Panel::Overview,
+        Panel::Calibrate,
+        Panel::Silhouettes,
+        Panel::Volume,
+        Panel::Pose,
+        Panel::Track,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Panel::Overview => "Overview",
+            Panel::Calibrate => "Calibrate",
+            Panel::Silhouettes => "Silhouettes",
+            Panel::Volume => "Volume",
+            Panel::Pose => "Pose",
+            Panel::Track => "Track",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Level {
+    Info,
+    Warning,
+    Error,
+}
+
+/// The status bar: the last thing that happened, in words.
+#[derive(Clone, Debug)]
+pub struct Status {
+    pub text: String,
+    pub level: Level,
+}
+
+/// The current frame and playback.
+#[derive(Clone, Debug)]
+pub struct Timeline {
+    pub frame: usize,
+    pub playing: bool,
+    last_step: Instant,
+}
+
+impl Default for Timeline {
+    fn default() -> Self {
+        Self {
+            frame: 0,
+            playing: false,
+            last_step: Instant::now(),
+        }
+    }
 }
 
 pub struct WorkbenchApp {
-    pub loaded: Option<LoadedProject>,
-    /// The demo being rendered on first run.
-    pub generating: Option<demo::DemoJob>,
-    /// The last error, in words, for the status bar.
-    pub status: String,
+    pub doc: Option<Document>,
+    /// The studio rendering a project (the demo on first run, or File > New studio project).
+    pub studio_job: Option<Job<PathBuf>>,
+    pub status: Status,
     pub panel: Panel,
     pub calibrate: calibrate::CalibratePanel,
+    pub silhouettes: silhouettes::SilhouettesPanel,
+    pub volume: volume::VolumePanel,
+    pub pose: pose::PosePanel,
+    pub track: track::TrackPanel,
+    pub timeline: Timeline,
+    worker: FrameWorker,
+    /// The last processed frame (possibly of an older generation while the next one runs).
+    pub frame_data: Option<FrameData>,
+    pub frame_error: Option<String>,
+    textures: Option<FrameTextures>,
+    dialogs: Dialogs,
+    pub recent: Recent,
+    /// The "Open path" window's text, while it is open.
+    open_path_text: Option<String>,
+    last_autosave: Instant,
 }
 
 impl WorkbenchApp {
+    pub fn new(viewport: Viewport, recent: Recent) -> Self {
+        Self {
+            doc: None,
+            studio_job: None,
+            status: Status {
+                text: "ready".into(),
+                level: Level::Info,
+            },
+            panel: Panel::default(),
+            calibrate: calibrate::CalibratePanel::default(),
+            silhouettes: silhouettes::SilhouettesPanel::default(),
+            volume: volume::VolumePanel::new(viewport),
+            pose: pose::PosePanel::default(),
+            track: track::TrackPanel::new(),
+            timeline: Timeline::default(),
+            worker: FrameWorker::start(),
+            frame_data: None,
+            frame_error: None,
+            textures: None,
+            dialogs: Dialogs::default(),
+            recent,
+            open_path_text: None,
+            last_autosave: Instant::now(),
+        }
+    }
+
+    /// A workbench on `path` with no GPU view and no recent-projects file (tests).
     pub fn open(path: &Path) -> Self {
-        match LoadedProject::load(path) {
-            Ok(loaded) => Self {
-                status: format!("opened {}", path.display()),
-                loaded: Some(loaded),
-                generating: None,
-                panel: Panel::default(),
-                calibrate: Default::default(),
-            },
-            Err(e) => Self {
-                loaded: None,
-                generating: None,
-                status: format!("cannot open {}: {e:#}", path.display()),
-                panel: Panel::default(),
-                calibrate: Default::default(),
-            },
+        let mut app = Self::new(Viewport::new(None), Recent::default());
+        app.open_path(path);
+        app
+    }
+
+    /// A workbench on the built-in demo with no GPU view (tests).
+    pub fn demo() -> Self {
+        let mut app = Self::new(Viewport::new(None), Recent::default());
+        app.open_demo();
+        app
+    }
+
+    pub fn set_status(&mut self, level: Level, text: impl Into<String>) {
+        self.status = Status {
+            text: text.into(),
+            level,
+        };
+    }
+
+    /// Opens a project file (the current one stays open if that fails).
+    pub fn open_path(&mut self, path: &Path) {
+        match Document::load(path) {
+            Ok(doc) => {
+                let shown = doc.path.display().to_string();
+                if let Some(e) = self.recent.add(&doc.path) {
+                    self.set_status(Level::Warning, format!("opened {shown}; recent list: {e}"));
+                } else if doc.restore_offer.is_some() {
+                    self.set_status(
+                        Level::Warning,
+                        format!("opened {shown}: it has unsaved changes from an earlier session"),
+                    );
+                } else {
+                    self.set_status(Level::Info, format!("opened {shown}"));
+                }
+                self.timeline.frame = doc
+                    .project
+                    .initial_pose
+                    .map_or(0, |p| p.frame)
+                    .min(doc.project.frame_count.saturating_sub(1));
+                self.doc = Some(doc);
+                self.frame_data = None;
+                self.frame_error = None;
+                self.textures = None;
+                self.track = track::TrackPanel::new();
+                self.worker.reset();
+            }
+            Err(e) => self.set_status(
+                Level::Error,
+                format!("cannot open {}: {e:#}", path.display()),
+            ),
         }
     }
 
     /// Opens the built-in demo, rendering it in the background if it is not cached yet.
-    pub fn demo() -> Self {
+    pub fn open_demo(&mut self) {
         let Some(dir) = demo::demo_dir() else {
-            return Self {
-                loaded: None,
-                generating: None,
-                status: "no cache folder on this system: render a demo with `voxarm studio --out DIR` and open it with --project".into(),
-                panel: Panel::default(),
-                calibrate: Default::default(),
-            };
+            self.set_status(
+                Level::Error,
+                "no cache folder on this system: render a demo with `voxarm studio --out DIR` and open it with --project",
+            );
+            return;
         };
         let path = dir.join("project.json");
         if path.exists() {
-            return Self::open(&path);
-        }
-        Self {
-            loaded: None,
-            status: format!("rendering the demo into {}", dir.display()),
-            generating: Some(demo::DemoJob::start(dir)),
-            panel: Panel::default(),
-            calibrate: Default::default(),
+            self.open_path(&path);
+        } else {
+            self.set_status(Level::Info, format!("rendering the demo into {}", dir.display()));
+            self.studio_job = Some(demo::start(dir));
         }
     }
 
-    /// Writes the project (with the clicks edited here) atomically, keeping a `.bak`.
+    /// Writes the project atomically (keeping a `.bak`).
     pub fn save(&mut self) {
-        let Some(loaded) = &self.loaded else {
+        let Some(doc) = &mut self.doc else {
             return;
         };
-        self.status = match loaded.project.save(&loaded.path) {
-            Ok(()) => format!("saved {}", loaded.path.display()),
-            Err(e) => format!("not saved: {e}"),
-        };
+        let result = doc.save();
+        let shown = doc.path.display().to_string();
+        match result {
+            Ok(()) => self.set_status(Level::Info, format!("saved {shown}")),
+            Err(e) => self.set_status(Level::Error, format!("not saved: {e:#}; your changes are still here and in the autosave file")),
+        }
     }
 
-    fn poll_demo(&mut self) {
-        let Some(job) = &mut self.generating else {
+    pub fn save_as(&mut self, path: &Path) {
+        let Some(doc) = &mut self.doc else {
             return;
         };
-        let Some(result) = job.take_result() else {
-            return;
-        };
-        self.generating = None;
-        match result {
-            Ok(path) => *self = Self::open(&path),
-            Err(e) => self.status = format!("the demo could not be rendered: {e}"),
+        match doc.save_as(path) {
+            Ok(()) => {
+                let shown = doc.path.display().to_string();
+                let saved = doc.path.clone();
+                self.worker.reset();
+                let _ = self.recent.add(&saved);
+                self.set_status(Level::Info, format!("saved as {shown}"));
+            }
+            Err(e) => self.set_status(Level::Error, format!("not saved: {e:#}")),
         }
+    }
+
+    pub fn undo(&mut self) {
+        if let Some(doc) = &mut self.doc
+            && doc.undo()
+        {
+            self.set_status(Level::Info, "undone");
+        }
+    }
+
+    pub fn redo(&mut self) {
+        if let Some(doc) = &mut self.doc
+            && doc.redo()
+        {
+            self.set_status(Level::Info, "redone");
+        }
+    }
+
+    /// The frame worker has answered for the project as it is now.
+    pub fn frame_is_current(&self) -> bool {
+        match (&self.doc, &self.frame_data) {
+            (Some(doc), Some(d)) => d.generation == doc.generation && d.frame == self.timeline.frame,
+            _ => false,
+        }
+    }
+
+    pub fn frame_count(&self) -> usize {
+        self.doc.as_ref().map_or(0, |d| d.project.frame_count)
+    }
+
+    fn poll_jobs(&mut self) {
+        if let Some(job) = &mut self.studio_job
+            && let Some(result) = job.take_result()
+        {
+            self.studio_job = None;
+            match result {
+                Ok(path) => self.open_path(&path),
+                Err(e) => self.set_status(Level::Error, format!("the studio could not render: {e}")),
+            }
+        }
+        if let Some(doc) = &self.doc
+            && let Some(text) = self.track.poll(doc.generation)
+        {
+            let level = if self.track.error.is_some() { Level::Error } else { Level::Info };
+            self.set_status(level, text);
+        }
+        if let Some((purpose, picked)) = self.dialogs.poll() {
+            match picked {
+                Some(path) => self.picked(purpose, &path),
+                None => self.set_status(
+                    Level::Warning,
+                    "no file chosen (cancelled, or no file dialog on this desktop: use File > Open path...)",
+                ),
+            }
+        }
+    }
+
+    fn picked(&mut self, purpose: Purpose, path: &Path) {
+        match purpose {
+            Purpose::Open => self.open_path(path),
+            Purpose::SaveAs => self.save_as(path),
+            Purpose::NewStudio => {
+                self.studio_job = Some(demo::start(path.to_path_buf()));
+            }
+            Purpose::ExportHull => self.export_hull(path),
+            Purpose::ExportTrack(format) => {
+                let (Some(doc), Some(run)) = (&self.doc, self.track.primary()) else {
+                    return;
+                };
+                match track::export_run(run, &doc.project, format, path) {
+                    Ok(()) => self.set_status(Level::Info, format!("wrote {}", path.display())),
+                    Err(e) => self.set_status(Level::Error, format!("not written: {e:#}")),
+                }
+            }
+        }
+    }
+
+    fn export_hull(&mut self, path: &Path) {
+        let Some(Ok(hull)) = self.frame_data.as_ref().map(|d| &d.hull) else {
+            self.set_status(Level::Warning, "no carved volume to export yet");
+            return;
+        };
+        let mesh = crate::engine::export::surface_mesh(&hull.grid, &hull.set);
+        match crate::engine::export::write_mesh_ply(path, &mesh, Default::default()) {
+            Ok(()) => self.set_status(Level::Info, format!("wrote {}", path.display())),
+            Err(e) => self.set_status(Level::Error, format!("not written: {e}")),
+        }
+    }
+
+    /// Asks the worker for the current frame when what it has is stale; takes its answer.
+    fn pump_worker(&mut self, ctx: &egui::Context) {
+        if let Some(answer) = self.worker.poll() {
+            match answer.result {
+                Ok(data) => {
+                    self.textures = Some(FrameTextures::new(ctx, &data));
+                    self.frame_error = data.hull.as_ref().err().cloned();
+                    self.frame_data = Some(data);
+                }
+                Err(e) => {
+                    self.frame_error = Some(e);
+                    self.frame_data = None;
+                    self.textures = None;
+                }
+            }
+        }
+        let Some(doc) = &self.doc else {
+            return;
+        };
+        if doc.project.frame_count == 0 {
+            return;
+        }
+        let wanted = (doc.generation, self.timeline.frame);
+        let have = self.frame_data.as_ref().map(|d| (d.generation, d.frame));
+        if have != Some(wanted) {
+            self.worker.request(Request {
+                project: doc.project.clone(),
+                path: doc.path.clone(),
+                frame: self.timeline.frame,
+                generation: doc.generation,
+            });
+        }
+        if self.worker.is_busy() {
+            ctx.request_repaint_after(WORKER_POLL);
+        }
+    }
+
+    fn autosave(&mut self) {
+        if self.last_autosave.elapsed() < AUTOSAVE_EVERY {
+            return;
+        }
+        self.last_autosave = Instant::now();
+        if let Some(doc) = &mut self.doc
+            && let Err(e) = doc.autosave()
+        {
+            self.status = Status {
+                text: format!("autosave failed: {e:#}"),
+                level: Level::Warning,
+            };
+        }
+    }
+
+    fn shortcuts(&mut self, ctx: &egui::Context) {
+        let undo = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
+        let redo = KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+        let redo_y = KeyboardShortcut::new(Modifiers::COMMAND, Key::Y);
+        let save = KeyboardShortcut::new(Modifiers::COMMAND, Key::S);
+        // Redo first: Ctrl+Shift+Z also matches a plain Ctrl+Z check.
+        if ctx.input_mut(|i| i.consume_shortcut(&redo) || i.consume_shortcut(&redo_y)) {
+            self.redo();
+        }
+        if ctx.input_mut(|i| i.consume_shortcut(&undo)) {
+            self.undo();
+        }
+        if ctx.input_mut(|i| i.consume_shortcut(&save)) {
+            self.save();
+        }
+    }
+
+    fn step_playback(&mut self, ctx: &egui::Context) {
+        if !self.timeline.playing {
+            return;
+        }
+        let count = self.frame_count();
+        let fps = self
+            .doc
+            .as_ref()
+            .and_then(|d| d.project.fps)
+            .unwrap_or(DEFAULT_FPS);
+        let period = Duration::from_secs_f64(1.0 / fps.max(1.0));
+        // Never run ahead of the worker: each shown frame is a processed frame.
+        if self.timeline.last_step.elapsed() >= period && (self.frame_is_current() || self.panel == Panel::Track) {
+            self.timeline.last_step = Instant::now();
+            if self.timeline.frame + 1 >= count {
+                self.timeline.playing = false;
+            } else {
+                self.timeline.frame += 1;
+            }
+        }
+        ctx.request_repaint_after(period / 2);
     }
 }
 
+mod shell;
+
 impl eframe::App for WorkbenchApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
-        self.poll_demo();
-        let mut save = false;
-        egui::Panel::top("top_bar").show(ui, |ui| {
-            ui.horizontal(|ui| {
-                ui.heading("voxarm");
-                ui.separator();
-                match &self.loaded {
-                    Some(l) => {
-                        save = ui.button("Save").clicked();
-                        ui.label(format!("Project: {}", l.project.name));
-                        ui.weak(l.path.display().to_string());
-                    }
-                    None => {
-                        ui.label("No project loaded");
-                    }
-                }
-            });
-        });
-        if save {
-            self.save();
+        let ctx = ui.ctx().clone();
+        self.poll_jobs();
+        self.shortcuts(&ctx);
+        self.step_playback(&ctx);
+        self.pump_worker(&ctx);
+        self.autosave();
+        self.top_bar_ui(ui);
+        self.status_bar_ui(ui);
+        if self.doc.is_some() && self.studio_job.is_none() {
+            self.timeline_ui(ui);
         }
-        egui::Panel::bottom("status_bar").show(ui, |ui| {
-            ui.label(&self.status);
-        });
-        let mut command = calibrate::Command::None;
-        egui::CentralPanel::default().show(ui, |ui| {
-            if let Some(job) = &self.generating {
-                job.ui(ui);
-            } else if let Some(loaded) = &self.loaded {
-                ui.horizontal(|ui| {
-                    ui.selectable_value(&mut self.panel, Panel::Overview, "Overview");
-                    ui.selectable_value(&mut self.panel, Panel::Calibrate, "Calibrate");
-                });
-                ui.separator();
-                match self.panel {
-                    Panel::Overview => overview::ui(ui, loaded),
-                    Panel::Calibrate => command = self.calibrate.ui(ui, loaded),
-                }
-            } else {
-                ui.label("Open a project with `voxarm --project PATH/project.json`.");
-            }
-        });
-        if let Some(loaded) = &mut self.loaded {
-            command.apply(loaded);
-        }
+        self.restore_offer_ui(&ctx);
+        self.open_path_ui(&ctx);
+        self.central_ui(ui);
+    }
+}
+
+/// The colour of a status line.
+fn level_colour(level: Level, ui: &egui::Ui) -> Color32 {
+    match level {
+        Level::Info => ui.visuals().text_color(),
+        Level::Warning => ui.visuals().warn_fg_color,
+        Level::Error => ui.visuals().error_fg_color,
     }
 }

@@ -1,6 +1,6 @@
 //! The project overview: cameras, their clicks and their calibration from those clicks.
 
-use super::LoadedProject;
+use super::document::Document as LoadedProject;
 
 pub fn ui(ui: &mut egui::Ui, loaded: &LoadedProject) {
     let p = &loaded.project;

@@ -119,6 +119,43 @@ impl FramePipeline {
         Ok(pipeline)
     }
 
+    /// Takes a changed project, redoing only what the change needs: the carver's tables when
+    /// the grid or a camera's matrix changed, the cutters (backgrounds) when silhouette
+    /// settings or images changed. The workbench calls this on every edit.
+    pub fn reconfigure(&mut self, project: Project) -> Result<(), PipelineError> {
+        let old = std::mem::replace(&mut self.project, project);
+        let geometry_changed = old.grid != self.project.grid
+            || old.cameras.len() != self.project.cameras.len()
+            || old
+                .cameras
+                .iter()
+                .zip(&self.project.cameras)
+                .any(|(a, b)| {
+                    a.image_from_world != b.image_from_world
+                        || a.distortion != b.distortion
+                        || a.image_size_px != b.image_size_px
+                });
+        if geometry_changed {
+            self.carver = Carver::new(self.project.grid, self.project.solved_cameras()?)?;
+        }
+        let cutters_changed = geometry_changed
+            || old.silhouette != self.project.silhouette
+            || old.carve.volume != self.project.carve.volume
+            || old.frame_count != self.project.frame_count
+            || old
+                .cameras
+                .iter()
+                .zip(&self.project.cameras)
+                .any(|(a, b)| a.silhouette != b.silhouette || a.images != b.images);
+        if cutters_changed {
+            self.cutters = (0..self.project.cameras.len())
+                .into_par_iter()
+                .map(|c| self.cutter(c))
+                .collect::<Result<_, _>>()?;
+        }
+        Ok(())
+    }
+
     pub fn frame_count(&self) -> usize {
         self.project.frame_count
     }

@@ -319,6 +319,24 @@ impl Project {
         }
     }
 
+    /// The same project with every stored relative path (target, images) made absolute
+    /// against `project_path`'s folder, so it can be saved anywhere else ("Save As").
+    pub fn with_absolute_paths(&self, project_path: &Path) -> Self {
+        let abs = |p: &Path| Self::resolve(project_path, p);
+        let mut out = self.clone();
+        out.target = out.target.as_deref().map(abs);
+        for cam in &mut out.cameras {
+            let images = &mut cam.images;
+            images.background = images.background.as_deref().map(abs);
+            images.calibration = images.calibration.as_deref().map(abs);
+            images.frames = images
+                .frames
+                .as_deref()
+                .map(|f| abs(Path::new(f)).to_string_lossy().into_owned());
+        }
+        out
+    }
+
     /// The calibration target (the built-in cube when none is named).
     pub fn load_target(&self, project_path: &Path) -> Result<Target, ProjectError> {
         match &self.target {

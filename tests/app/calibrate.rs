@@ -1,66 +1,31 @@
-//! The Calibrate panel, driven headless with egui_kittest (no GPU: no `.wgpu()`).
+//! The Calibrate panel: clicks through the view transform, delete, save, missing images.
 
-use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
-use std::sync::atomic::AtomicBool;
+use std::path::PathBuf;
 
-use egui::{Modifiers, PointerButton, pos2};
-use egui_kittest::Harness;
+use egui::pos2;
 use egui_kittest::kittest::Queryable;
-use voxarm::app::WorkbenchApp;
+use voxarm::app::Panel;
 use voxarm::engine::project::Project;
-use voxarm::engine::studio::{self, StudioConfig};
+
+use super::common::{click_at, harness, project_copy, show_panel, studio_dir};
 
 /// Screen positions are f32 points: a round trip image px -> screen -> image px at a few
 /// hundred px loses ~1e-4 px; a hundred times that is still far below a pixel.
 const PIXEL_TOL_PX: f64 = 1e-2;
 
-/// One studio render (1 frame, 4 cameras) shared by the tests of this binary.
-fn studio_dir() -> &'static Path {
-    static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(|| {
-        let dir = std::env::temp_dir().join(format!("voxarm-app-calibrate-{}", std::process::id()));
-        let config = StudioConfig {
-            frames: 1,
-            ..Default::default()
-        };
-        studio::generate(&config, &dir, &|_, _| {}, &AtomicBool::new(false))
-            .expect("the studio renders a one-frame project");
-        dir
-    })
-}
-
-fn harness(project: &Path) -> Harness<'static, WorkbenchApp> {
-    let path = project.to_path_buf();
-    let mut harness = Harness::builder()
-        .with_size([1200.0, 800.0])
-        .build_eframe(move |_cc| WorkbenchApp::open(&path));
-    harness.run();
-    harness.get_by_label("Calibrate").click();
-    harness.run();
-    harness
-}
-
-fn click_at(harness: &mut Harness<'_, WorkbenchApp>, pos: egui::Pos2) {
-    harness.hover_at(pos);
-    for pressed in [true, false] {
-        harness.event(egui::Event::PointerButton {
-            pos,
-            button: PointerButton::Primary,
-            pressed,
-            modifiers: Modifiers::default(),
-        });
-    }
-    harness.run();
+fn calibrate_harness(path: &std::path::Path) -> egui_kittest::Harness<'static, voxarm::app::WorkbenchApp> {
+    let mut h = harness(path);
+    show_panel(&mut h, Panel::Calibrate);
+    h
 }
 
 #[test]
 fn clicking_the_image_places_the_selected_point() {
-    let mut harness = harness(&studio_dir().join("project.json"));
+    let mut harness = calibrate_harness(&studio_dir().join("project.json"));
     assert!(
-        harness.state().loaded.is_some(),
+        harness.state().doc.is_some(),
         "{}",
-        harness.state().status
+        harness.state().status.text
     );
     assert!(
         harness
@@ -78,7 +43,7 @@ fn clicking_the_image_places_the_selected_point() {
     // Aim at where the current solve puts the corner, through the panel's view transform.
     let (wanted_px, screen) = {
         let app = harness.state();
-        let loaded = app.loaded.as_ref().expect("project loaded");
+        let loaded = app.doc.as_ref().expect("project loaded");
         let report = loaded.calibration[0]
             .as_ref()
             .expect("the studio's clicks solve camera 0");
@@ -104,7 +69,7 @@ fn clicking_the_image_places_the_selected_point() {
     click_at(&mut harness, screen);
 
     let app = harness.state();
-    let loaded = app.loaded.as_ref().expect("project loaded");
+    let loaded = app.doc.as_ref().expect("project loaded");
     let cam = &loaded.project.cameras[0];
     let click = cam
         .correspondences
@@ -139,10 +104,10 @@ fn clicking_the_image_places_the_selected_point() {
 
 #[test]
 fn delete_removes_a_click() {
-    let mut harness = harness(&studio_dir().join("project.json"));
+    let mut harness = calibrate_harness(&studio_dir().join("project.json"));
     let before = harness
         .state()
-        .loaded
+        .doc
         .as_ref()
         .expect("loaded")
         .project
@@ -157,7 +122,7 @@ fn delete_removes_a_click() {
     harness.run();
     let after = &harness
         .state()
-        .loaded
+        .doc
         .as_ref()
         .expect("loaded")
         .project
@@ -173,7 +138,7 @@ fn a_missing_image_is_reported_in_words() {
     project.cameras[0].images.calibration = Some(PathBuf::from("images/no_such_file.png"));
     let path = dir.join("project_missing_image.json");
     project.save(&path).expect("save the edited project");
-    let harness = harness(&path);
+    let harness = calibrate_harness(&path);
     assert!(
         harness
             .query_by_label_contains("Cannot read the calibration image")
@@ -185,12 +150,11 @@ fn a_missing_image_is_reported_in_words() {
 fn save_writes_the_edited_clicks_and_keeps_a_backup() {
     // A copy beside the original, so the image paths still resolve and the other tests keep
     // their project.
-    let path = studio_dir().join("project_save_test.json");
-    std::fs::copy(studio_dir().join("project.json"), &path).unwrap();
+    let path = project_copy("project_save_test");
     let before = Project::load(&path).unwrap().cameras[0]
         .correspondences
         .len();
-    let mut harness = harness(&path);
+    let mut harness = calibrate_harness(&path);
     harness
         .get_all_by_label("Delete")
         .next()
@@ -204,8 +168,8 @@ fn save_writes_the_edited_clicks_and_keeps_a_backup() {
     let backup = Project::load(&voxarm::engine::fsutil::backup_path(&path)).unwrap();
     assert_eq!(backup.cameras[0].correspondences.len(), before);
     assert!(
-        harness.state().status.starts_with("saved"),
+        harness.state().status.text.starts_with("saved"),
         "{}",
-        harness.state().status
+        harness.state().status.text
     );
 }

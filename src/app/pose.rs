@@ -1,0 +1,244 @@
+//! The Pose panel: fit the first frame by hand. The 8 motion parameters as sliders with
+//! numeric fields (degrees, within the model's joint limits), the torso placement, the model
+//! drawn over every camera image and in the 3D view, live per-part match ratios (eq. 6)
+//! against the threshold, and Refine (the fitter, from the pose shown). The pose set here is
+//! the project's initial pose for tracking.
+
+use egui::Color32;
+
+use super::document::Document;
+use super::frame_worker::FrameData;
+use super::views::{self, FrameTextures, MaskView, PART_COLOURS};
+use crate::engine::fit::{self, FitResult};
+use crate::engine::model::{MatchScorer, Part};
+use crate::engine::pose::{PARAM_COUNT, PARAM_NAMES, TorsoPlacement};
+use crate::engine::project::{InitialPose, Project};
+
+/// Width of the settings column, points.
+pub const SIDE_WIDTH: f32 = 340.0;
+/// Opacity of the model outline over the images: visible, yet the arm shows through.
+const OUTLINE_ALPHA: u8 = 230;
+
+#[must_use]
+#[derive(Clone, Debug, PartialEq)]
+pub enum Command {
+    None,
+    SetPose(InitialPose),
+    /// Run the fitter from the pose shown, on the current frame's volume.
+    Refine,
+}
+
+impl Command {
+    /// Applies the command; `data` is the current frame (Refine needs its volume). Returns
+    /// what Refine did, in words, for the status bar.
+    pub fn apply(self, doc: &mut Document, data: Option<&FrameData>) -> Option<String> {
+        match self {
+            Command::None => None,
+            Command::SetPose(pose) => {
+                doc.edit("pose", |p| p.initial_pose = Some(pose));
+                None
+            }
+            Command::Refine => Some(refine(doc, data)),
+        }
+    }
+}
+
+fn refine(doc: &mut Document, data: Option<&FrameData>) -> String {
+    let Some(pose) = doc.project.initial_pose else {
+        return "Refine needs a pose to start from: set one first".into();
+    };
+    let Some(result) = evaluate(&doc.project, data, |scorer, project| {
+        fit::fit(scorer, &pose.params_deg, &project.fit)
+    }) else {
+        return "Refine needs the carved volume of this frame: wait for it or fix the error shown".into();
+    };
+    let before = evaluate(&doc.project, data, |scorer, project| {
+        fit::evaluate(scorer, &pose.params_deg, &project.fit)
+    })
+    .map_or(0.0, |r| r.combined);
+    let frame = data.map_or(pose.frame, |d| d.frame);
+    doc.edit("refine", |p| {
+        p.initial_pose = Some(InitialPose {
+            frame,
+            params_deg: result.params_deg,
+            ..pose
+        });
+    });
+    format!(
+        "refined: match {:.1} % -> {:.1} %",
+        100.0 * before,
+        100.0 * result.combined
+    )
+}
+
+/// Runs `f` with a scorer over the frame's arm volume (skin voxels, or all carved voxels).
+fn evaluate(
+    project: &Project,
+    data: Option<&FrameData>,
+    f: impl FnOnce(&MatchScorer<'_>, &Project) -> FitResult,
+) -> Option<FitResult> {
+    let pose = project.initial_pose?;
+    let hull = data?.hull.as_ref().ok()?;
+    let target = hull.skin.as_ref().unwrap_or(&hull.set);
+    let scorer = MatchScorer::new(&project.model, pose.placement, hull.grid, target);
+    Some(f(&scorer, project))
+}
+
+/// The match of the project's initial pose against the frame's volume.
+pub fn current_match(project: &Project, data: Option<&FrameData>) -> Option<FitResult> {
+    let pose = project.initial_pose?;
+    evaluate(project, data, |scorer, p| fit::evaluate(scorer, &pose.params_deg, &p.fit))
+}
+
+/// A starting pose for a project that has none: arms hanging, torso at the grid's centre
+/// (in X and Y) at the height the default grid is built around (its origin 20 cm below the
+/// waist).
+pub fn rest_pose(project: &Project, frame: usize) -> InitialPose {
+    let g = &project.grid;
+    let centre = |a: usize| g.origin_cm[a] + 0.5 * g.dims[a] as f64 * g.voxel_cm;
+    let mut params_deg = [0.0; PARAM_COUNT];
+    project.model.clamp(&mut params_deg);
+    InitialPose {
+        frame,
+        placement: TorsoPlacement {
+            position_cm: [centre(0), centre(1), g.origin_cm[2] + 20.0],
+            yaw_deg: 0.0,
+        },
+        params_deg,
+    }
+}
+
+#[derive(Default)]
+pub struct PosePanel {
+    pub view: MaskView,
+}
+
+impl PosePanel {
+    /// Settings column and camera images; the App draws the 3D view in `view_rect`.
+    pub fn side_ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        doc: &Document,
+        data: Option<&FrameData>,
+        frame: usize,
+    ) -> Command {
+        ui.heading("Pose (first frame by hand)");
+        let Some(pose) = doc.project.initial_pose else {
+            ui.label("The project has no initial pose yet.");
+            if ui.button("Start from the rest pose").clicked() {
+                return Command::SetPose(rest_pose(&doc.project, frame));
+            }
+            return Command::None;
+        };
+        let mut edited = pose;
+        ui.horizontal(|ui| {
+            ui.label(format!("Initial frame: {}", pose.frame));
+            if frame != pose.frame && ui.button(format!("Use frame {frame}")).clicked() {
+                edited.frame = frame;
+            }
+        });
+        ui.separator();
+        ui.label("Torso (world cm, yaw in degrees)");
+        ui.horizontal(|ui| {
+            for (axis, v) in ["x", "y", "z"].iter().zip(&mut edited.placement.position_cm) {
+                let label = ui.label(format!("torso {axis}"));
+                ui.add(egui::DragValue::new(v).speed(0.5).suffix(" cm"))
+                    .labelled_by(label.id);
+            }
+        });
+        ui.add(egui::Slider::new(&mut edited.placement.yaw_deg, -180.0..=180.0).text("yaw"));
+        let model = &doc.project.model;
+        for (side, range) in [("Left arm", 0..4), ("Right arm", 4..8)] {
+            ui.separator();
+            ui.label(side);
+            for i in range {
+                let [lo, hi] = model.limits_deg.of_param(i);
+                ui.add(
+                    egui::Slider::new(&mut edited.params_deg[i], lo..=hi)
+                        .text(param_label(i))
+                        .suffix("°")
+                        .fixed_decimals(1)
+                        .clamping(egui::SliderClamping::Always),
+                );
+            }
+        }
+        ui.separator();
+        let threshold = doc.project.fit.threshold;
+        ui.label(format!("Match ratio per part (threshold {threshold:.2})"));
+        match current_match(&doc.project, data) {
+            Some(result) => {
+                for part in Part::ALL {
+                    let r = result.ratios[part as usize];
+                    let ok = r >= threshold;
+                    ui.horizontal(|ui| {
+                        ui.colored_label(PART_COLOURS[part as usize], part.name());
+                        ui.add(
+                            egui::ProgressBar::new(r as f32)
+                                .text(format!(
+                                    "{:.1} %{}",
+                                    100.0 * r,
+                                    if ok { "" } else { "  below threshold" }
+                                ))
+                                .fill(if ok {
+                                    Color32::from_rgb(40, 140, 60)
+                                } else {
+                                    Color32::from_rgb(170, 50, 40)
+                                }),
+                        );
+                    });
+                }
+                ui.label(format!("combined {:.1} %", 100.0 * result.combined));
+            }
+            None => {
+                ui.weak("(waiting for the carved volume of this frame)");
+            }
+        }
+        let mut command = Command::None;
+        if ui
+            .button("Refine")
+            .on_hover_text("Run the fitter from this pose on the current frame's volume")
+            .clicked()
+        {
+            command = Command::Refine;
+        }
+        if edited != pose {
+            command = Command::SetPose(edited);
+        }
+        command
+    }
+
+    /// The cameras' images with the model's outline.
+    pub fn images_ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        doc: &Document,
+        textures: Option<&FrameTextures>,
+        status: &str,
+    ) {
+        let Some(t) = textures else {
+            ui.label(status);
+            return;
+        };
+        let names: Vec<String> = doc.project.cameras.iter().map(|c| c.name.clone()).collect();
+        let segments = doc.project.initial_pose.map(|p| {
+            views::model_wireframe(&doc.project.model, &p.placement, &p.params_deg)
+        });
+        let cameras: Vec<_> = doc.project.cameras.iter().map(|c| c.camera().ok()).collect();
+        views::camera_grid_ui(ui, t, &names, self.view, |painter, c, screen_from_image| {
+            if let (Some(seg), Some(Some(cam))) = (&segments, cameras.get(c)) {
+                views::draw_projected(painter, cam, screen_from_image, seg, OUTLINE_ALPHA);
+            }
+        });
+    }
+}
+
+/// A parameter's slider label: "L shoulder flexion" for `left_shoulder_flexion`.
+pub fn param_label(i: usize) -> String {
+    let name = PARAM_NAMES[i];
+    let (side, rest) = name.split_once('_').unwrap_or(("", name));
+    format!(
+        "{} {}",
+        if side == "left" { "L" } else { "R" },
+        rest.replace('_', " ")
+    )
+}

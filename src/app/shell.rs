@@ -1,0 +1,366 @@
+//! The workbench's frame around the panels: menu and tool bar, the panel selector, the
+//! timeline, the status bar, the autosave-restore offer, and the central area that shows the
+//! chosen panel and applies what it asks for.
+
+use super::files::Purpose;
+use super::{Level, Panel, WorkbenchApp, demo, level_colour, pose, track};
+
+impl WorkbenchApp {
+    pub(super) fn top_bar_ui(&mut self, ui: &mut egui::Ui) {
+        egui::Panel::top("top_bar").show(ui, |ui| {
+            egui::MenuBar::new().ui(ui, |ui| {
+                self.file_menu_ui(ui);
+                ui.menu_button("Edit", |ui| {
+                    let (can_undo, can_redo) = self
+                        .doc
+                        .as_ref()
+                        .map_or((false, false), |d| (d.can_undo(), d.can_redo()));
+                    if ui.add_enabled(can_undo, egui::Button::new("Undo  (Ctrl+Z)")).clicked() {
+                        self.undo();
+                    }
+                    if ui.add_enabled(can_redo, egui::Button::new("Redo  (Ctrl+Shift+Z)")).clicked() {
+                        self.redo();
+                    }
+                });
+            });
+            ui.horizontal(|ui| {
+                ui.heading("voxarm");
+                ui.separator();
+                let Some(doc) = &self.doc else {
+                    ui.label("No project open");
+                    return;
+                };
+                let (can_undo, can_redo, dirty) = (doc.can_undo(), doc.can_redo(), doc.is_dirty());
+                let name = doc.project.name.clone();
+                let path = doc.path.display().to_string();
+                let camera = doc
+                    .project
+                    .cameras
+                    .get(self.calibrate.camera)
+                    .map(|c| c.name.clone())
+                    .unwrap_or_default();
+                if ui.button("Save").clicked() {
+                    self.save();
+                }
+                if ui.add_enabled(can_undo, egui::Button::new("Undo")).clicked() {
+                    self.undo();
+                }
+                if ui.add_enabled(can_redo, egui::Button::new("Redo")).clicked() {
+                    self.redo();
+                }
+                ui.separator();
+                for panel in Panel::ALL {
+                    ui.selectable_value(&mut self.panel, panel, panel.name());
+                }
+                ui.separator();
+                ui.label(format!(
+                    "{name}{}  ·  frame {}  ·  camera {camera}",
+                    if dirty { " (unsaved)" } else { "" },
+                    self.timeline.frame
+                ))
+                .on_hover_text(path);
+            });
+        });
+    }
+
+    fn file_menu_ui(&mut self, ui: &mut egui::Ui) {
+        ui.menu_button("File", |ui| {
+            let start_dir = self
+                .doc
+                .as_ref()
+                .and_then(|d| d.path.parent().map(std::path::Path::to_path_buf));
+            if ui.button("New studio project...").clicked() {
+                self.dialogs.open(Purpose::NewStudio, start_dir.clone());
+            }
+            if ui.button("Open...").clicked() {
+                self.dialogs.open(Purpose::Open, start_dir.clone());
+            }
+            if ui.button("Open path...").clicked() {
+                self.open_path_text = Some(String::new());
+            }
+            if ui.button("Open the demo").clicked() {
+                self.open_demo();
+            }
+            ui.menu_button("Recent", |ui| {
+                if self.recent.paths.is_empty() {
+                    ui.weak("(none yet)");
+                }
+                let mut chosen = None;
+                for p in &self.recent.paths {
+                    if ui.button(p.display().to_string()).clicked() {
+                        chosen = Some(p.clone());
+                    }
+                }
+                if let Some(p) = chosen {
+                    self.open_path(&p);
+                }
+            });
+            ui.separator();
+            let open = self.doc.is_some();
+            if ui.add_enabled(open, egui::Button::new("Save  (Ctrl+S)")).clicked() {
+                self.save();
+            }
+            if ui.add_enabled(open, egui::Button::new("Save As...")).clicked() {
+                self.dialogs.open(Purpose::SaveAs, start_dir.clone());
+            }
+            if ui.add_enabled(open, egui::Button::new("Export hull (PLY)...")).clicked() {
+                self.dialogs.open(Purpose::ExportHull, start_dir);
+            }
+        });
+    }
+
+    pub(super) fn status_bar_ui(&mut self, ui: &mut egui::Ui) {
+        egui::Panel::bottom("status_bar").show(ui, |ui| {
+            ui.horizontal(|ui| {
+                let colour = level_colour(self.status.level, ui);
+                ui.colored_label(colour, &self.status.text);
+                if let Some(e) = &self.frame_error {
+                    ui.separator();
+                    ui.colored_label(ui.visuals().warn_fg_color, format!("frame {}: {e}", self.timeline.frame));
+                } else if self.worker.is_busy() {
+                    ui.separator();
+                    ui.weak(format!("processing frame {}...", self.timeline.frame));
+                }
+            });
+        });
+    }
+
+    pub(super) fn timeline_ui(&mut self, ui: &mut egui::Ui) {
+        let count = self.frame_count();
+        if count == 0 {
+            return;
+        }
+        egui::Panel::bottom("timeline").show(ui, |ui| {
+            ui.horizontal(|ui| {
+                let t = &mut self.timeline;
+                if ui.button("|<").on_hover_text("First frame").clicked() {
+                    t.frame = 0;
+                }
+                if ui.button("<").on_hover_text("Previous frame").clicked() {
+                    t.frame = t.frame.saturating_sub(1);
+                }
+                let label = if t.playing { "Pause" } else { "Play" };
+                if ui.button(label).clicked() {
+                    t.playing = !t.playing;
+                    if t.playing && t.frame + 1 >= count {
+                        t.frame = 0;
+                    }
+                }
+                if ui.button(">").on_hover_text("Next frame").clicked() {
+                    t.frame = (t.frame + 1).min(count - 1);
+                }
+                if ui.button(">|").on_hover_text("Last frame").clicked() {
+                    t.frame = count - 1;
+                }
+                let width = (ui.available_width() - 120.0).max(100.0);
+                ui.spacing_mut().slider_width = width;
+                ui.add(egui::Slider::new(&mut t.frame, 0..=count - 1).text(format!("of {count}")));
+            });
+        });
+    }
+
+    pub(super) fn restore_offer_ui(&mut self, ctx: &egui::Context) {
+        let Some(doc) = &mut self.doc else {
+            return;
+        };
+        if doc.restore_offer.is_none() {
+            return;
+        }
+        let mut choice = None;
+        egui::Window::new("Restore unsaved changes?")
+            .collapsible(false)
+            .resizable(false)
+            .anchor(egui::Align2::CENTER_CENTER, [0.0, 0.0])
+            .show(ctx, |ui| {
+                ui.label(format!(
+                    "{} has an autosave with changes that were never saved (the workbench was closed or crashed).",
+                    doc.path.display()
+                ));
+                ui.horizontal(|ui| {
+                    if ui.button("Restore them").clicked() {
+                        choice = Some(true);
+                    }
+                    if ui.button("Discard them").clicked() {
+                        choice = Some(false);
+                    }
+                });
+            });
+        match choice {
+            Some(true) => {
+                doc.restore_autosave();
+                self.set_status(Level::Info, "restored the autosaved changes (Undo takes them back)");
+            }
+            Some(false) => {
+                doc.discard_autosave();
+                self.set_status(Level::Info, "discarded the autosaved changes");
+            }
+            None => {}
+        }
+    }
+
+    pub(super) fn open_path_ui(&mut self, ctx: &egui::Context) {
+        let Some(text) = &mut self.open_path_text else {
+            return;
+        };
+        let mut open = None;
+        let mut close = false;
+        egui::Window::new("Open path")
+            .collapsible(false)
+            .show(ctx, |ui| {
+                ui.label("Path of a project.json:");
+                let edit = ui.add(egui::TextEdit::singleline(text).desired_width(420.0));
+                let enter = edit.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+                ui.horizontal(|ui| {
+                    if ui.button("Open").clicked() || enter {
+                        open = Some(std::path::PathBuf::from(text.trim()));
+                    }
+                    if ui.button("Cancel").clicked() {
+                        close = true;
+                    }
+                });
+            });
+        if let Some(path) = open {
+            self.open_path_text = None;
+            self.open_path(&path);
+        } else if close {
+            self.open_path_text = None;
+        }
+    }
+
+    pub(super) fn central_ui(&mut self, ui: &mut egui::Ui) {
+        egui::CentralPanel::default().show(ui, |ui| {
+            if let Some(job) = &self.studio_job {
+                demo::ui(job, ui);
+                return;
+            }
+            if self.doc.is_none() {
+                ui.heading("No project open");
+                ui.label("File > Open..., File > Open the demo, or start with `voxarm --project PATH/project.json`.");
+                return;
+            }
+            self.panel_ui(ui);
+        });
+    }
+
+    fn status_text(&self) -> String {
+        match (&self.frame_error, self.worker.is_busy()) {
+            (Some(e), _) => e.clone(),
+            (None, true) => format!("processing frame {}...", self.timeline.frame),
+            (None, false) => String::new(),
+        }
+    }
+
+    fn panel_ui(&mut self, ui: &mut egui::Ui) {
+        let status = self.status_text();
+        let Some(doc) = self.doc.as_mut() else {
+            return;
+        };
+        let data = self.frame_data.as_ref();
+        let textures = self.textures.as_ref();
+        let frame = self.timeline.frame;
+        match self.panel {
+            Panel::Overview => super::overview::ui(ui, doc),
+            Panel::Calibrate => self.calibrate.ui(ui, doc).apply(doc),
+            Panel::Silhouettes => self.silhouettes.ui(ui, doc, textures, &status).apply(doc),
+            Panel::Volume => {
+                let pose = doc.project.initial_pose.map(|p| (p.placement, p.params_deg));
+                self.volume.ui(ui, doc, data, pose, &status).apply(doc);
+            }
+            Panel::Pose => {
+                let mut command = pose::Command::None;
+                egui::Panel::left("pose_side").default_size(pose::SIDE_WIDTH).show(ui, |ui| {
+                    egui::ScrollArea::vertical().show(ui, |ui| {
+                        command = self.pose.side_ui(ui, doc, data, frame);
+                    });
+                });
+                let pose = doc.project.initial_pose.map(|p| (p.placement, p.params_deg));
+                egui::Panel::right("pose_view")
+                    .default_size(ui.available_width() * 0.45)
+                    .show(ui, |ui| self.volume.view_ui(ui, doc, data, pose, None));
+                self.pose.images_ui(ui, doc, textures, &status);
+                if let Some(text) = command.apply(doc, data) {
+                    self.status.text = text;
+                    self.status.level = Level::Info;
+                }
+            }
+            Panel::Track => {
+                let mut command = track::Command::None;
+                egui::Panel::left("track_side").default_size(track::SIDE_WIDTH).show(ui, |ui| {
+                    egui::ScrollArea::vertical().show(ui, |ui| {
+                        command = self.track.side_ui(ui, doc);
+                    });
+                });
+                egui::Panel::top("track_plots")
+                    .default_size(ui.available_height() * 0.55)
+                    .resizable(true)
+                    .show(ui, |ui| {
+                        egui::ScrollArea::vertical().show(ui, |ui| {
+                            let c = self.track.plots_ui(ui, doc, frame);
+                            if c != track::Command::None {
+                                command = c;
+                            }
+                        });
+                    });
+                let placement = doc.project.initial_pose.map(|p| p.placement);
+                let primary = self
+                    .track
+                    .primary()
+                    .and_then(|r| track::TrackPanel::pose_at(r, frame));
+                let ghost = self
+                    .track
+                    .secondary()
+                    .and_then(|r| track::TrackPanel::pose_at(r, frame));
+                let pose = placement.zip(primary);
+                egui::Panel::right("track_view")
+                    .default_size(ui.available_width() * 0.5)
+                    .show(ui, |ui| self.volume.view_ui(ui, doc, data, pose, ghost));
+                track_images_ui(ui, doc, textures, pose, ghost, &status);
+                match command {
+                    track::Command::None => {}
+                    track::Command::SetFilter(f) => doc.edit("filter", |p| p.filter = f),
+                    track::Command::SetFit(f) => doc.edit("fit", |p| p.fit = f),
+                    track::Command::GoTo(f) => {
+                        self.timeline.frame = f.min(doc.project.frame_count.saturating_sub(1));
+                    }
+                    track::Command::Export(format) => {
+                        let dir = doc.path.parent().map(std::path::Path::to_path_buf);
+                        self.dialogs.open(Purpose::ExportTrack(format), dir);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The cameras' images with the primary run's model outline and the other run's as a ghost.
+fn track_images_ui(
+    ui: &mut egui::Ui,
+    doc: &super::Document,
+    textures: Option<&super::views::FrameTextures>,
+    pose: Option<(crate::engine::pose::TorsoPlacement, [f64; 8])>,
+    ghost: Option<[f64; 8]>,
+    status: &str,
+) {
+    let Some(t) = textures else {
+        ui.label(status);
+        return;
+    };
+    let names: Vec<String> = doc.project.cameras.iter().map(|c| c.name.clone()).collect();
+    let model = &doc.project.model;
+    let solid = pose.map(|(pl, p)| super::views::model_wireframe(model, &pl, &p));
+    let faint = pose
+        .zip(ghost)
+        .map(|((pl, _), g)| super::views::model_wireframe(model, &pl, &g));
+    let cameras: Vec<_> = doc.project.cameras.iter().map(|c| c.camera().ok()).collect();
+    super::views::camera_grid_ui(ui, t, &names, super::views::MaskView::ImageOnly, |painter, c, sfi| {
+        let Some(Some(cam)) = cameras.get(c) else {
+            return;
+        };
+        if let Some(seg) = &faint {
+            super::views::draw_projected(painter, cam, sfi, seg, 90);
+        }
+        if let Some(seg) = &solid {
+            super::views::draw_projected(painter, cam, sfi, seg, 240);
+        }
+    });
+}

@@ -1,0 +1,1 @@
+//! Rendered snapshots of each panel (wgpu, software adapter).

@@ -1,0 +1,34 @@
+//! The Track panel: tracking runs on a worker, and the Kalman toggle picks the primary run.
+
+use egui_kittest::kittest::Queryable;
+use voxarm::app::{Panel, WorkbenchApp};
+
+use super::common::{STUDIO_FRAMES, harness, show_panel, studio_dir, wait_until};
+
+#[test]
+fn tracking_runs_both_ways_and_the_kalman_toggle_switches_the_primary_run() {
+    let mut harness = harness(&studio_dir().join("project.json"));
+    show_panel(&mut harness, Panel::Track);
+    harness.get_by_label("Run tracking").click();
+    harness.run();
+    wait_until(&mut harness, "tracking", |app: &WorkbenchApp| {
+        app.track.job.is_none() && (app.track.result.is_some() || app.track.error.is_some())
+    });
+    let app = harness.state();
+    assert!(app.track.error.is_none(), "{:?}", app.track.error);
+    let runs = &app.track.result.as_ref().expect("tracked").runs;
+    assert_eq!(runs.len(), 2);
+    assert!(runs.iter().all(|r| r.frames.len() == STUDIO_FRAMES));
+    let primary = app.track.primary().expect("a primary run");
+    assert!(primary.kalman);
+    let on_series: Vec<[f64; 8]> = primary.frames.iter().map(|f| f.params_deg).collect();
+
+    harness.get_by_label("Kalman filter on (primary run)").click();
+    harness.run();
+    let app = harness.state();
+    let primary = app.track.primary().expect("a primary run");
+    assert!(!primary.kalman);
+    let off_series: Vec<[f64; 8]> = primary.frames.iter().map(|f| f.params_deg).collect();
+    assert_ne!(on_series, off_series, "the two runs differ somewhere");
+    assert_eq!(app.track.secondary().map(|r| r.kalman), Some(true));
+}
