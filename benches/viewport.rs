@@ -12,6 +12,7 @@
 //! - `viewport_upload_blob_40k`: as the first, with a new scene generation every frame
 //!   (playback of a carved sequence): adds face culling and the buffer upload.
 
+use std::collections::HashSet;
 use std::sync::Arc;
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -23,6 +24,8 @@ use voxarm::app::viewport::{Line, Scene, Viewport, VoxelInstance, rgba};
 const ORIGIN_CM: [f32; 3] = [-75.0, -75.0, -20.0];
 const DIMS: [u32; 3] = [150, 150, 100];
 const VOXELS: usize = 40_000;
+/// The top of the demo's range of carved volumes.
+const VOXELS_LARGE: usize = 60_000;
 /// Lines drawn, the most the demo shows (grid box, floor grid, axes, frustums, model).
 const LINES: usize = 4_000;
 /// Floor grid spacing.
@@ -50,8 +53,8 @@ impl eframe::App for ViewApp {
 }
 
 /// A standing person from the waist up in grid voxels: an ellipsoid torso, a head, two arms
-/// held out sideways; grown until it holds `VOXELS` voxels.
-fn blob() -> Vec<VoxelInstance> {
+/// held out sideways; grown until it holds `count` voxels.
+fn blob(count: usize) -> Vec<VoxelInstance> {
     let inside = |p: [f32; 3], scale: f32| {
         let [x, y, z] = p;
         let torso = (x / (11.0 * scale)).powi(2)
@@ -66,8 +69,8 @@ fn blob() -> Vec<VoxelInstance> {
     let mut scale = 1.0;
     loop {
         let voxels = voxels_where(|p| inside(p, scale), rgba(210, 170, 140, 255));
-        if voxels.len() >= VOXELS {
-            return voxels.into_iter().take(VOXELS).collect();
+        if voxels.len() >= count {
+            return voxels.into_iter().take(count).collect();
         }
         scale *= 1.02;
     }
@@ -227,6 +230,24 @@ fn harness(voxels: Vec<VoxelInstance>, regenerate: bool) -> Harness<'static, Vie
     harness
 }
 
+/// How many voxels have a face no other voxel covers (what the viewport sends to the GPU).
+fn surface_count(voxels: &[VoxelInstance]) -> usize {
+    let occupied: HashSet<[u32; 3]> = voxels.iter().map(|v| v.ijk).collect();
+    voxels
+        .iter()
+        .filter(|v| {
+            (0..3).any(|axis| {
+                [-1_i64, 1].into_iter().any(|step| {
+                    let mut n = v.ijk.map(i64::from);
+                    n[axis] += step;
+                    let n = n.map(|c| u32::try_from(c).unwrap_or(u32::MAX));
+                    !occupied.contains(&n)
+                })
+            })
+        })
+        .count()
+}
+
 fn frame(harness: &mut Harness<'_, ViewApp>, x_pt: &mut f32) {
     *x_pt = (*x_pt + DRAG_PT_PER_FRAME) % WINDOW_PT[0];
     harness.hover_at(Pos2::new(*x_pt, WINDOW_PT[1] / 2.0));
@@ -239,10 +260,17 @@ fn viewport_frames(c: &mut Criterion) {
     let mut group = c.benchmark_group("viewport");
     group.sample_size(20);
     for (name, voxels, regenerate) in [
-        ("viewport_frame_blob_40k", blob(), false),
+        ("viewport_frame_empty", Vec::new(), false),
+        ("viewport_frame_blob_40k", blob(VOXELS), false),
+        ("viewport_frame_blob_60k", blob(VOXELS_LARGE), false),
         ("viewport_frame_scattered_40k", scattered(), false),
-        ("viewport_upload_blob_40k", blob(), true),
+        ("viewport_upload_blob_40k", blob(VOXELS), true),
     ] {
+        eprintln!(
+            "{name}: {} voxels, {} of them with an uncovered face",
+            voxels.len(),
+            surface_count(&voxels)
+        );
         let mut harness = harness(voxels, regenerate);
         let mut x_pt = WINDOW_PT[0] / 2.0;
         group.bench_function(name, |b| b.iter(|| frame(&mut harness, &mut x_pt)));

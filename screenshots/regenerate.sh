@@ -18,19 +18,12 @@ convert "$demo/images/front/$c" "$demo/images/above/$c" +append /tmp/voxarm_row1
 convert "$demo/images/right_front/$c" "$demo/images/left_front/$c" +append /tmp/voxarm_row2.png
 convert /tmp/voxarm_row1.png /tmp/voxarm_row2.png -append screenshots/studio_calibration.png
 
-# The workbench in a real window on the demo project (calibrated first, so the panels show
-# solved cameras): the overview, then the Calibrate panel (the selector button at 120,44 of the
-# 1280x800 window) with the first reference point chosen.
-"$bin" calibrate "$demo/project.json" >/dev/null
+# The workbench in a real window (Xvfb, Vulkan on lavapipe) on the demo project: it visits
+# every panel, tracks once for the Track panel, and saves screenshots/workbench_PANEL.png
+# itself (`--screenshots`), then quits.
 mkdir -p -m 0700 /tmp/xdg
 export XDG_RUNTIME_DIR=/tmp/xdg
-xvfb-run -a -s "-screen 0 1280x800x24" bash -c "
-  $bin --project $demo/project.json & A=\$!
-  sleep 6
-  import -window root screenshots/workbench_overview.png
-  xdotool mousemove 120 44 click 1
-  sleep 2
-  import -window root screenshots/workbench_calibrate.png
-  kill \$A"
+xvfb-run -a -s "-screen 0 1400x860x24" \
+  "$bin" --project "$demo/project.json" --screenshots screenshots
 rm -rf "$demo"
 echo "screenshots regenerated"

@@ -6,14 +6,17 @@ fn main() {
     let cli = Cli::parse();
     let code = match cli.command {
         Some(command) => cli::run(command),
-        None => open_workbench(cli.project),
+        None => open_workbench(cli.project, cli.screenshots),
     };
     std::process::exit(code);
 }
 
 #[cfg(feature = "app")]
-fn open_workbench(project: Option<std::path::PathBuf>) -> i32 {
-    match voxarm::app::run(project) {
+fn open_workbench(
+    project: Option<std::path::PathBuf>,
+    screenshots: Option<std::path::PathBuf>,
+) -> i32 {
+    match voxarm::app::run(project, screenshots) {
         Ok(()) => 0,
         Err(e) => {
             eprintln!("error: {e:#}");
@@ -23,7 +26,10 @@ fn open_workbench(project: Option<std::path::PathBuf>) -> i32 {
 }
 
 #[cfg(not(feature = "app"))]
-fn open_workbench(_project: Option<std::path::PathBuf>) -> i32 {
+fn open_workbench(
+    _project: Option<std::path::PathBuf>,
+    _screenshots: Option<std::path::PathBuf>,
+) -> i32 {
     eprintln!(
         "error: this voxarm was built without the `app` feature; rebuild with default features or use a subcommand (voxarm --help)"
     );

@@ -33,6 +33,16 @@ const CORNER_INSET_PT: f32 = 4.0;
 /// then ~66, still more than twice g and b; the background is a neutral grey below 40.
 const MIN_RED: u8 = 60;
 const MAX_BACKGROUND: u8 = 40;
+/// A 60 Hz frame per harness step (kittest's default of 4 per second is too slow for the
+/// two clicks of a double click to come within egui's 0.3 s).
+const STEP_SECS: f32 = 1.0 / 60.0;
+/// The snapshot is made on lavapipe (Vulkan); llvmpipe (GL) steps ~90 of the ~2,000 pixels
+/// of the box's 1-px lines one pixel over. Twice that still catches any change to the voxels.
+const SNAPSHOT_LINE_PX_SLACK: usize = 200;
+/// Two wheel notches up (egui: 50 points each).
+const WHEEL_PT: f32 = 100.0;
+/// egui spreads a wheel step over ~0.25 s of frames; a second of them has it all applied.
+const WHEEL_SETTLE_STEPS: usize = 60;
 /// An orbit of 1.5 rad moves most of the block and grid lines: far more than 1 % of the
 /// pixels change (the block alone covers several %).
 const MIN_CHANGED_SHARE: f64 = 0.01;
@@ -138,6 +148,7 @@ fn gpu_harness() -> Option<Harness<'static, ViewApp>> {
     };
     let mut harness = Harness::builder()
         .with_size([640.0, 480.0])
+        .with_step_dt(STEP_SECS)
         .renderer(renderer)
         .build_eframe(|cc| ViewApp::new(cc));
     harness.run();
@@ -236,7 +247,8 @@ fn snapshot_of_shaded_voxels() {
     let Some(mut harness) = gpu_harness() else {
         return;
     };
-    harness.snapshot("viewport_voxels");
+    let options = egui_kittest::SnapshotOptions::new().max_failed_pixels(SNAPSHOT_LINE_PX_SLACK);
+    harness.snapshot_options("viewport_voxels", &options);
 }
 
 /// A left-button drag from `from` to `to` in a few moves, one frame each.
@@ -255,4 +267,44 @@ fn drag(harness: &mut Harness<'_, ViewApp>, from: Pos2, to: Pos2) {
     }
     harness.drop_at(to);
     harness.run();
+}
+
+#[test]
+fn the_wheel_zooms_in_and_a_double_click_frames_the_grid_again() {
+    let Some(mut harness) = gpu_harness() else {
+        return;
+    };
+    let framed_cm = harness.state().viewport.camera().3;
+    let centre = harness.state().rect.center();
+    harness.hover_at(centre);
+    harness.event(egui::Event::MouseWheel {
+        unit: egui::MouseWheelUnit::Point,
+        delta: egui::vec2(0.0, WHEEL_PT),
+        phase: egui::TouchPhase::Move,
+        source: egui::MouseWheelSource::Unknown,
+        modifiers: Modifiers::NONE,
+    });
+    harness.run_steps(WHEEL_SETTLE_STEPS);
+    let zoomed_cm = harness.state().viewport.camera().3;
+    assert!(
+        zoomed_cm < framed_cm,
+        "{zoomed_cm} cm after zooming in from {framed_cm}"
+    );
+
+    for _ in 0..2 {
+        for pressed in [true, false] {
+            harness.event(egui::Event::PointerButton {
+                pos: centre,
+                button: PointerButton::Primary,
+                pressed,
+                modifiers: Modifiers::NONE,
+            });
+        }
+    }
+    harness.run();
+    let reframed_cm = harness.state().viewport.camera().3;
+    assert!(
+        (reframed_cm - framed_cm).abs() <= framed_cm * f32::EPSILON * 4.0,
+        "{reframed_cm} cm after a double click, framed at {framed_cm}"
+    );
 }

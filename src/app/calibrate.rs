@@ -179,7 +179,10 @@ impl CalibratePanel {
             }
         });
         if solver.method == Method::Refined {
-            ui.checkbox(&mut solver.distortion, "Estimate radial distortion (k1, k2)");
+            ui.checkbox(
+                &mut solver.distortion,
+                "Estimate radial distortion (k1, k2)",
+            );
         } else {
             solver.distortion = false;
         }
@@ -296,7 +299,14 @@ impl CalibratePanel {
         if self.loupe
             && let (Some(id), Some(cursor)) = (texture, response.hover_pos())
         {
-            draw_loupe(&painter, canvas, id, image_size, self.image_from_screen * cursor, cursor);
+            draw_loupe(
+                &painter,
+                canvas,
+                id,
+                image_size,
+                self.image_from_screen * cursor,
+                cursor,
+            );
         }
         if drag_command != Command::None {
             return drag_command;
@@ -540,8 +550,14 @@ fn draw_loupe(
 ) {
     let half_px = LOUPE_SIZE / LOUPE_ZOOM / 2.0;
     let uv = Rect::from_min_max(
-        pos2((at_px.x - half_px) / image_size.x, (at_px.y - half_px) / image_size.y),
-        pos2((at_px.x + half_px) / image_size.x, (at_px.y + half_px) / image_size.y),
+        pos2(
+            (at_px.x - half_px) / image_size.x,
+            (at_px.y - half_px) / image_size.y,
+        ),
+        pos2(
+            (at_px.x + half_px) / image_size.x,
+            (at_px.y + half_px) / image_size.y,
+        ),
     );
     let gap = vec2(24.0, -24.0 - LOUPE_SIZE);
     let mut min = cursor + gap;
@@ -560,7 +576,12 @@ fn draw_loupe(
     painter.line_segment([pos2(c.x + 4.0, c.y), pos2(rect.max.x, c.y)], cross);
     painter.line_segment([pos2(c.x, rect.min.y), pos2(c.x, c.y - 4.0)], cross);
     painter.line_segment([pos2(c.x, c.y + 4.0), pos2(c.x, rect.max.y)], cross);
-    painter.rect_stroke(rect, 0.0, Stroke::new(1.5, Color32::WHITE), egui::StrokeKind::Outside);
+    painter.rect_stroke(
+        rect,
+        0.0,
+        Stroke::new(1.5, Color32::WHITE),
+        egui::StrokeKind::Outside,
+    );
     painter.text(
         rect.left_bottom() + vec2(4.0, -4.0),
         egui::Align2::LEFT_BOTTOM,

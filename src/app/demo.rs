@@ -19,14 +19,9 @@ pub fn start(dir: PathBuf) -> Job<PathBuf> {
     let title = format!("rendering the studio into {}", dir.display());
     Job::start(title, move |ctx| {
         let progress = |n: usize, of: usize| ctx.progress(n, of);
-        studio::generate(
-            &StudioConfig::default(),
-            &dir,
-            &progress,
-            ctx.cancel_flag(),
-        )
-        .map(|s| s.out_dir.join("project.json"))
-        .map_err(|e| e.to_string())
+        studio::generate(&StudioConfig::default(), &dir, &progress, ctx.cancel_flag())
+            .map(|s| s.out_dir.join("project.json"))
+            .map_err(|e| e.to_string())
     })
 }
 

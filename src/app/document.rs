@@ -185,7 +185,10 @@ impl Document {
         }
         self.autosaved_generation = self.generation;
         if self.is_dirty() {
-            fsutil::write_atomic(&autosave_path(&self.path), self.project.to_json().as_bytes())?;
+            fsutil::write_atomic(
+                &autosave_path(&self.path),
+                self.project.to_json().as_bytes(),
+            )?;
         }
         Ok(())
     }

@@ -20,6 +20,7 @@ pub mod jobs;
 mod overview;
 pub mod pose;
 pub mod silhouettes;
+mod tour;
 pub mod track;
 pub mod viewport;
 pub mod views;
@@ -40,7 +41,7 @@ const DEFAULT_FPS: f64 = 30.0;
 const WORKER_POLL: Duration = Duration::from_millis(30);
 
 /// Opens the workbench window (blocks until it is closed).
-pub fn run(project: Option<PathBuf>) -> anyhow::Result<()> {
+pub fn run(project: Option<PathBuf>, screenshots: Option<PathBuf>) -> anyhow::Result<()> {
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_title("voxarm")
@@ -57,6 +58,7 @@ pub fn run(project: Option<PathBuf>) -> anyhow::Result<()> {
                 Some(path) => app.open_path(&path),
                 None => app.open_demo(),
             }
+            app.tour = screenshots.map(tour::Tour::new);
             Ok(Box::new(app))
         }),
     )
@@ -151,6 +153,8 @@ pub struct WorkbenchApp {
     /// The "Open path" window's text, while it is open.
     open_path_text: Option<String>,
     last_autosave: Instant,
+    /// `--screenshots DIR`: visiting every panel to save a screenshot of each.
+    tour: Option<tour::Tour>,
 }
 
 impl WorkbenchApp {
@@ -177,6 +181,7 @@ impl WorkbenchApp {
             recent,
             open_path_text: None,
             last_autosave: Instant::now(),
+            tour: None,
         }
     }
 
@@ -248,7 +253,10 @@ impl WorkbenchApp {
         if path.exists() {
             self.open_path(&path);
         } else {
-            self.set_status(Level::Info, format!("rendering the demo into {}", dir.display()));
+            self.set_status(
+                Level::Info,
+                format!("rendering the demo into {}", dir.display()),
+            );
             self.studio_job = Some(demo::start(dir));
         }
     }
@@ -262,7 +270,10 @@ impl WorkbenchApp {
         let shown = doc.path.display().to_string();
         match result {
             Ok(()) => self.set_status(Level::Info, format!("saved {shown}")),
-            Err(e) => self.set_status(Level::Error, format!("not saved: {e:#}; your changes are still here and in the autosave file")),
+            Err(e) => self.set_status(
+                Level::Error,
+                format!("not saved: {e:#}; your changes are still here and in the autosave file"),
+            ),
         }
     }
 
@@ -301,7 +312,9 @@ impl WorkbenchApp {
     /// The frame worker has answered for the project as it is now.
     pub fn frame_is_current(&self) -> bool {
         match (&self.doc, &self.frame_data) {
-            (Some(doc), Some(d)) => d.generation == doc.generation && d.frame == self.timeline.frame,
+            (Some(doc), Some(d)) => {
+                d.generation == doc.generation && d.frame == self.timeline.frame
+            }
             _ => false,
         }
     }
@@ -317,13 +330,19 @@ impl WorkbenchApp {
             self.studio_job = None;
             match result {
                 Ok(path) => self.open_path(&path),
-                Err(e) => self.set_status(Level::Error, format!("the studio could not render: {e}")),
+                Err(e) => {
+                    self.set_status(Level::Error, format!("the studio could not render: {e}"))
+                }
             }
         }
         if let Some(doc) = &self.doc
             && let Some(text) = self.track.poll(doc.generation)
         {
-            let level = if self.track.error.is_some() { Level::Error } else { Level::Info };
+            let level = if self.track.error.is_some() {
+                Level::Error
+            } else {
+                Level::Info
+            };
             self.set_status(level, text);
         }
         if let Some((purpose, picked)) = self.dialogs.poll() {
@@ -450,7 +469,9 @@ impl WorkbenchApp {
             .unwrap_or(DEFAULT_FPS);
         let period = Duration::from_secs_f64(1.0 / fps.max(1.0));
         // Never run ahead of the worker: each shown frame is a processed frame.
-        if self.timeline.last_step.elapsed() >= period && (self.frame_is_current() || self.panel == Panel::Track) {
+        if self.timeline.last_step.elapsed() >= period
+            && (self.frame_is_current() || self.panel == Panel::Track)
+        {
             self.timeline.last_step = Instant::now();
             if self.timeline.frame + 1 >= count {
                 self.timeline.playing = false;
@@ -480,6 +501,14 @@ impl eframe::App for WorkbenchApp {
         self.restore_offer_ui(&ctx);
         self.open_path_ui(&ctx);
         self.central_ui(ui);
+        if let Some(mut tour) = self.tour.take() {
+            let done = tour.step(self, &ctx);
+            if done {
+                ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+            } else {
+                self.tour = Some(tour);
+            }
+        }
     }
 }
 

@@ -50,7 +50,8 @@ fn refine(doc: &mut Document, data: Option<&FrameData>) -> String {
     let Some(result) = evaluate(&doc.project, data, |scorer, project| {
         fit::fit(scorer, &pose.params_deg, &project.fit)
     }) else {
-        return "Refine needs the carved volume of this frame: wait for it or fix the error shown".into();
+        return "Refine needs the carved volume of this frame: wait for it or fix the error shown"
+            .into();
     };
     let before = evaluate(&doc.project, data, |scorer, project| {
         fit::evaluate(scorer, &pose.params_deg, &project.fit)
@@ -87,7 +88,9 @@ fn evaluate(
 /// The match of the project's initial pose against the frame's volume.
 pub fn current_match(project: &Project, data: Option<&FrameData>) -> Option<FitResult> {
     let pose = project.initial_pose?;
-    evaluate(project, data, |scorer, p| fit::evaluate(scorer, &pose.params_deg, &p.fit))
+    evaluate(project, data, |scorer, p| {
+        fit::evaluate(scorer, &pose.params_deg, &p.fit)
+    })
 }
 
 /// A starting pose for a project that has none: arms hanging, torso at the grid's centre
@@ -108,9 +111,17 @@ pub fn rest_pose(project: &Project, frame: usize) -> InitialPose {
     }
 }
 
-#[derive(Default)]
 pub struct PosePanel {
     pub view: MaskView,
+}
+
+impl Default for PosePanel {
+    /// The images without the mask: the model's outline reads best on the plain image.
+    fn default() -> Self {
+        Self {
+            view: MaskView::ImageOnly,
+        }
+    }
 }
 
 impl PosePanel {
@@ -140,7 +151,10 @@ impl PosePanel {
         ui.separator();
         ui.label("Torso (world cm, yaw in degrees)");
         ui.horizontal(|ui| {
-            for (axis, v) in ["x", "y", "z"].iter().zip(&mut edited.placement.position_cm) {
+            for (axis, v) in ["x", "y", "z"]
+                .iter()
+                .zip(&mut edited.placement.position_cm)
+            {
                 let label = ui.label(format!("torso {axis}"));
                 ui.add(egui::DragValue::new(v).speed(0.5).suffix(" cm"))
                     .labelled_by(label.id);
@@ -157,7 +171,6 @@ impl PosePanel {
                     egui::Slider::new(&mut edited.params_deg[i], lo..=hi)
                         .text(param_label(i))
                         .suffix("°")
-                        .fixed_decimals(1)
                         .clamping(egui::SliderClamping::Always),
                 );
             }
@@ -193,6 +206,11 @@ impl PosePanel {
                 ui.weak("(waiting for the carved volume of this frame)");
             }
         }
+        ui.horizontal(|ui| {
+            ui.label("Images");
+            ui.selectable_value(&mut self.view, MaskView::ImageOnly, "plain");
+            ui.selectable_value(&mut self.view, MaskView::Overlay, "with the mask");
+        });
         let mut command = Command::None;
         if ui
             .button("Refine")
@@ -220,10 +238,16 @@ impl PosePanel {
             return;
         };
         let names: Vec<String> = doc.project.cameras.iter().map(|c| c.name.clone()).collect();
-        let segments = doc.project.initial_pose.map(|p| {
-            views::model_wireframe(&doc.project.model, &p.placement, &p.params_deg)
-        });
-        let cameras: Vec<_> = doc.project.cameras.iter().map(|c| c.camera().ok()).collect();
+        let segments = doc
+            .project
+            .initial_pose
+            .map(|p| views::model_wireframe(&doc.project.model, &p.placement, &p.params_deg));
+        let cameras: Vec<_> = doc
+            .project
+            .cameras
+            .iter()
+            .map(|c| c.camera().ok())
+            .collect();
         views::camera_grid_ui(ui, t, &names, self.view, |painter, c, screen_from_image| {
             if let (Some(seg), Some(Some(cam))) = (&segments, cameras.get(c)) {
                 views::draw_projected(painter, cam, screen_from_image, seg, OUTLINE_ALPHA);

@@ -15,10 +15,16 @@ impl WorkbenchApp {
                         .doc
                         .as_ref()
                         .map_or((false, false), |d| (d.can_undo(), d.can_redo()));
-                    if ui.add_enabled(can_undo, egui::Button::new("Undo  (Ctrl+Z)")).clicked() {
+                    if ui
+                        .add_enabled(can_undo, egui::Button::new("Undo  (Ctrl+Z)"))
+                        .clicked()
+                    {
                         self.undo();
                     }
-                    if ui.add_enabled(can_redo, egui::Button::new("Redo  (Ctrl+Shift+Z)")).clicked() {
+                    if ui
+                        .add_enabled(can_redo, egui::Button::new("Redo  (Ctrl+Shift+Z)"))
+                        .clicked()
+                    {
                         self.redo();
                     }
                 });
@@ -42,10 +48,16 @@ impl WorkbenchApp {
                 if ui.button("Save").clicked() {
                     self.save();
                 }
-                if ui.add_enabled(can_undo, egui::Button::new("Undo")).clicked() {
+                if ui
+                    .add_enabled(can_undo, egui::Button::new("Undo"))
+                    .clicked()
+                {
                     self.undo();
                 }
-                if ui.add_enabled(can_redo, egui::Button::new("Redo")).clicked() {
+                if ui
+                    .add_enabled(can_redo, egui::Button::new("Redo"))
+                    .clicked()
+                {
                     self.redo();
                 }
                 ui.separator();
@@ -97,13 +109,22 @@ impl WorkbenchApp {
             });
             ui.separator();
             let open = self.doc.is_some();
-            if ui.add_enabled(open, egui::Button::new("Save  (Ctrl+S)")).clicked() {
+            if ui
+                .add_enabled(open, egui::Button::new("Save  (Ctrl+S)"))
+                .clicked()
+            {
                 self.save();
             }
-            if ui.add_enabled(open, egui::Button::new("Save As...")).clicked() {
+            if ui
+                .add_enabled(open, egui::Button::new("Save As..."))
+                .clicked()
+            {
                 self.dialogs.open(Purpose::SaveAs, start_dir.clone());
             }
-            if ui.add_enabled(open, egui::Button::new("Export hull (PLY)...")).clicked() {
+            if ui
+                .add_enabled(open, egui::Button::new("Export hull (PLY)..."))
+                .clicked()
+            {
                 self.dialogs.open(Purpose::ExportHull, start_dir);
             }
         });
@@ -116,7 +137,10 @@ impl WorkbenchApp {
                 ui.colored_label(colour, &self.status.text);
                 if let Some(e) = &self.frame_error {
                     ui.separator();
-                    ui.colored_label(ui.visuals().warn_fg_color, format!("frame {}: {e}", self.timeline.frame));
+                    ui.colored_label(
+                        ui.visuals().warn_fg_color,
+                        format!("frame {}: {e}", self.timeline.frame),
+                    );
                 } else if self.worker.is_busy() {
                     ui.separator();
                     ui.weak(format!("processing frame {}...", self.timeline.frame));
@@ -188,7 +212,10 @@ impl WorkbenchApp {
         match choice {
             Some(true) => {
                 doc.restore_autosave();
-                self.set_status(Level::Info, "restored the autosaved changes (Undo takes them back)");
+                self.set_status(
+                    Level::Info,
+                    "restored the autosaved changes (Undo takes them back)",
+                );
             }
             Some(false) => {
                 doc.discard_autosave();
@@ -263,17 +290,25 @@ impl WorkbenchApp {
             Panel::Calibrate => self.calibrate.ui(ui, doc).apply(doc),
             Panel::Silhouettes => self.silhouettes.ui(ui, doc, textures, &status).apply(doc),
             Panel::Volume => {
-                let pose = doc.project.initial_pose.map(|p| (p.placement, p.params_deg));
+                let pose = doc
+                    .project
+                    .initial_pose
+                    .map(|p| (p.placement, p.params_deg));
                 self.volume.ui(ui, doc, data, pose, &status).apply(doc);
             }
             Panel::Pose => {
                 let mut command = pose::Command::None;
-                egui::Panel::left("pose_side").default_size(pose::SIDE_WIDTH).show(ui, |ui| {
-                    egui::ScrollArea::vertical().show(ui, |ui| {
-                        command = self.pose.side_ui(ui, doc, data, frame);
+                egui::Panel::left("pose_side")
+                    .default_size(pose::SIDE_WIDTH)
+                    .show(ui, |ui| {
+                        egui::ScrollArea::vertical().show(ui, |ui| {
+                            command = self.pose.side_ui(ui, doc, data, frame);
+                        });
                     });
-                });
-                let pose = doc.project.initial_pose.map(|p| (p.placement, p.params_deg));
+                let pose = doc
+                    .project
+                    .initial_pose
+                    .map(|p| (p.placement, p.params_deg));
                 egui::Panel::right("pose_view")
                     .default_size(ui.available_width() * 0.45)
                     .show(ui, |ui| self.volume.view_ui(ui, doc, data, pose, None));
@@ -285,13 +320,17 @@ impl WorkbenchApp {
             }
             Panel::Track => {
                 let mut command = track::Command::None;
-                egui::Panel::left("track_side").default_size(track::SIDE_WIDTH).show(ui, |ui| {
-                    egui::ScrollArea::vertical().show(ui, |ui| {
-                        command = self.track.side_ui(ui, doc);
+                egui::Panel::left("track_side")
+                    .default_size(track::SIDE_WIDTH)
+                    .show(ui, |ui| {
+                        egui::ScrollArea::vertical().show(ui, |ui| {
+                            command = self.track.side_ui(ui, doc);
+                        });
                     });
-                });
+                let plots_height = ui.available_height() * 0.55;
                 egui::Panel::top("track_plots")
-                    .default_size(ui.available_height() * 0.55)
+                    .default_size(plots_height)
+                    .min_size(plots_height.min(2.0 * track::PLOT_HEIGHT))
                     .resizable(true)
                     .show(ui, |ui| {
                         egui::ScrollArea::vertical().show(ui, |ui| {
@@ -351,16 +390,27 @@ fn track_images_ui(
     let faint = pose
         .zip(ghost)
         .map(|((pl, _), g)| super::views::model_wireframe(model, &pl, &g));
-    let cameras: Vec<_> = doc.project.cameras.iter().map(|c| c.camera().ok()).collect();
-    super::views::camera_grid_ui(ui, t, &names, super::views::MaskView::ImageOnly, |painter, c, sfi| {
-        let Some(Some(cam)) = cameras.get(c) else {
-            return;
-        };
-        if let Some(seg) = &faint {
-            super::views::draw_projected(painter, cam, sfi, seg, 90);
-        }
-        if let Some(seg) = &solid {
-            super::views::draw_projected(painter, cam, sfi, seg, 240);
-        }
-    });
+    let cameras: Vec<_> = doc
+        .project
+        .cameras
+        .iter()
+        .map(|c| c.camera().ok())
+        .collect();
+    super::views::camera_grid_ui(
+        ui,
+        t,
+        &names,
+        super::views::MaskView::ImageOnly,
+        |painter, c, sfi| {
+            let Some(Some(cam)) = cameras.get(c) else {
+                return;
+            };
+            if let Some(seg) = &faint {
+                super::views::draw_projected(painter, cam, sfi, seg, 90);
+            }
+            if let Some(seg) = &solid {
+                super::views::draw_projected(painter, cam, sfi, seg, 240);
+            }
+        },
+    );
 }

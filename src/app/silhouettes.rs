@@ -7,8 +7,7 @@ use super::document::Document;
 use super::views::{self, FrameTextures, MaskView};
 use crate::engine::project::Project;
 use crate::engine::silhouette::{
-    CleanupConfig, DistanceMetric, SilhouetteConfig, SilhouetteMode, SilhouetteOverrides,
-    Threshold,
+    CleanupConfig, DistanceMetric, SilhouetteConfig, SilhouetteMode, SilhouetteOverrides, Threshold,
 };
 
 /// Width of the settings column, points.
@@ -153,7 +152,11 @@ impl SilhouettesPanel {
             .show_ui(ui, |ui| {
                 ui.selectable_value(&mut self.scope, Scope::Linked, "All cameras (linked)");
                 for (c, cam) in cameras.iter().enumerate() {
-                    ui.selectable_value(&mut self.scope, Scope::Camera(c), format!("{} only", cam.name));
+                    ui.selectable_value(
+                        &mut self.scope,
+                        Scope::Camera(c),
+                        format!("{} only", cam.name),
+                    );
                 }
             });
         let mut command = Command::None;
@@ -237,9 +240,7 @@ fn config_ui(ui: &mut egui::Ui, config: &mut SilhouetteConfig) {
         }
         if let Threshold::Levels(levels) = &mut d.threshold {
             ui.add(
-                egui::Slider::new(levels, 0.0..=THRESHOLD_MAX_LEVELS)
-                    .text("Threshold (levels)")
-                    .fixed_decimals(1),
+                egui::Slider::new(levels, 0.0..=THRESHOLD_MAX_LEVELS).text("Threshold (levels)"),
             );
         }
     }

@@ -24,7 +24,7 @@ use crate::engine::track::{self, TrackFrame, TrackRun, export};
 /// Width of the settings column, points.
 pub const SIDE_WIDTH: f32 = 300.0;
 /// Height of one plot, points.
-const PLOT_HEIGHT: f32 = 150.0;
+pub const PLOT_HEIGHT: f32 = 150.0;
 const ON_COLOUR: Color32 = Color32::from_rgb(80, 170, 255);
 const OFF_COLOUR: Color32 = Color32::from_rgb(255, 140, 60);
 const TRUTH_COLOUR: Color32 = Color32::from_gray(200);
@@ -155,12 +155,19 @@ impl TrackPanel {
     /// The other run, drawn as a ghost.
     pub fn secondary(&self) -> Option<&TrackRun> {
         let primary = self.primary()?.kalman;
-        self.result.as_ref()?.runs.iter().find(|r| r.kalman != primary)
+        self.result
+            .as_ref()?
+            .runs
+            .iter()
+            .find(|r| r.kalman != primary)
     }
 
     /// The pose of a run at a frame.
     pub fn pose_at(run: &TrackRun, frame: usize) -> Option<[f64; PARAM_COUNT]> {
-        run.frames.iter().find(|f| f.index == frame).map(|f| f.params_deg)
+        run.frames
+            .iter()
+            .find(|f| f.index == frame)
+            .map(|f| f.params_deg)
     }
 
     pub fn side_ui(&mut self, ui: &mut egui::Ui, doc: &Document) -> Command {
@@ -243,9 +250,19 @@ impl TrackPanel {
         let runs = &result.runs;
         let low: Vec<usize> = self
             .primary()
-            .map(|r| r.frames.iter().filter(|f| f.low_match).map(|f| f.index).collect())
+            .map(|r| {
+                r.frames
+                    .iter()
+                    .filter(|f| f.low_match)
+                    .map(|f| f.index)
+                    .collect()
+            })
             .unwrap_or_default();
-        let mut plot = |ui: &mut egui::Ui, id: &str, y_label: &str, lines: Vec<Line<'static>>, extra: Option<f64>| {
+        let mut plot = |ui: &mut egui::Ui,
+                        id: &str,
+                        y_label: &str,
+                        lines: Vec<Line<'static>>,
+                        extra: Option<f64>| {
             let response = Plot::new(id)
                 .height(PLOT_HEIGHT)
                 .legend(Legend::default())
@@ -286,7 +303,11 @@ impl TrackPanel {
         plot(ui, "param_plot", "degrees", lines, None);
         let ratio_lines = runs
             .iter()
-            .map(|run| series(run, |f| f.ratios.iter().copied().fold(f64::INFINITY, f64::min)))
+            .map(|run| {
+                series(run, |f| {
+                    f.ratios.iter().copied().fold(f64::INFINITY, f64::min)
+                })
+            })
             .collect();
         plot(
             ui,
@@ -331,7 +352,11 @@ fn series(run: &TrackRun, value: impl Fn(&TrackFrame) -> f64) -> Line<'static> {
         .iter()
         .map(|f| [f.index as f64, value(f)])
         .collect();
-    let name = if run.kalman { "Kalman on" } else { "Kalman off" };
+    let name = if run.kalman {
+        "Kalman on"
+    } else {
+        "Kalman off"
+    };
     Line::new(name, PlotPoints::new(points)).color(run_colour(run))
 }
 
@@ -379,7 +404,10 @@ fn run_summary(run: &TrackRun, doc: &Document) -> String {
             .iter()
             .filter_map(|f| {
                 let t = truth.frames.iter().find(|t| t.index == f.index)?;
-                Some([joint_error_cm(f, &t.joints_cm, 1)?, joint_error_cm(f, &t.joints_cm, 2)?])
+                Some([
+                    joint_error_cm(f, &t.joints_cm, 1)?,
+                    joint_error_cm(f, &t.joints_cm, 2)?,
+                ])
             })
             .collect();
         if !errors.is_empty() {
@@ -407,13 +435,21 @@ fn filter_ui(ui: &mut egui::Ui, filter: &mut PoseFilterConfig) {
             ui.add(egui::DragValue::new(&mut order).range(1..=8))
                 .labelled_by(label.id);
         });
-        fit.order = if auto { Order::Aic { max: order } } else { Order::Fixed(order) };
+        fit.order = if auto {
+            Order::Aic { max: order }
+        } else {
+            Order::Fixed(order)
+        };
     } else {
         ui.weak("Fixed AR coefficients (from the project file)");
     }
     match &mut f.sigma_v {
         SigmaV::Fixed(v) => {
-            ui.add(egui::Slider::new(v, 0.1..=20.0).text("sigma_v (°)").logarithmic(true));
+            ui.add(
+                egui::Slider::new(v, 0.1..=20.0)
+                    .text("sigma_v (°)")
+                    .logarithmic(true),
+            );
         }
         SigmaV::FromResiduals { min_deg, .. } => {
             ui.add(
@@ -455,9 +491,17 @@ pub fn export_run(
         ExportFormat::Json => serde_json::to_string_pretty(run)?,
         ExportFormat::Bvh => {
             let Some(initial) = project.initial_pose else {
-                anyhow::bail!("the project has no initial pose (its torso placement) for the BVH root");
+                anyhow::bail!(
+                    "the project has no initial pose (its torso placement) for the BVH root"
+                );
             };
-            export::bvh(run, &project.model, &initial.placement, project.fps.unwrap_or(30.0)).write()
+            export::bvh(
+                run,
+                &project.model,
+                &initial.placement,
+                project.fps.unwrap_or(30.0),
+            )
+            .write()
         }
     };
     fsutil::write_atomic(path, text.as_bytes())?;

@@ -109,7 +109,11 @@ fn tint_image(carve: &Mask, skin: Option<&Mask>) -> ColorImage {
 
 fn mask_image(mask: &Mask) -> ColorImage {
     let (w, h) = (mask.width(), mask.height());
-    let bytes: Vec<u8> = mask.bytes().iter().map(|&b| if b != 0 { 255 } else { 0 }).collect();
+    let bytes: Vec<u8> = mask
+        .bytes()
+        .iter()
+        .map(|&b| if b != 0 { 255 } else { 0 })
+        .collect();
     ColorImage::from_gray([w, h], &bytes)
 }
 

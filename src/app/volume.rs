@@ -28,6 +28,10 @@ const AXIS_LEN_CM: f32 = 50.0;
 const GHOST_ALPHA: u8 = 70;
 /// Ghost voxels drawn at most per camera: blame of a bad silhouette can be the whole grid.
 const MAX_GHOSTS_PER_CAMERA: usize = 60_000;
+/// Opacity of the arm model drawn over the view: the voxels behind it stay readable.
+const MODEL_ALPHA: u8 = 220;
+/// Opacity of the other tracking run's model.
+const MODEL_GHOST_ALPHA: u8 = 120;
 /// One colour per camera for blame ghosts and frustums.
 pub const CAMERA_COLOURS: [Color32; 8] = [
     Color32::from_rgb(230, 80, 80),
@@ -155,7 +159,35 @@ impl VolumePanel {
             self.scene = Arc::new(build_scene(doc, data, &key, generation));
             self.key = Some(key);
         }
-        self.viewport.ui(ui, &self.scene);
+        let response = self.viewport.ui(ui, &self.scene);
+        // The model lies inside the carved arm, so its lines would be hidden by the voxels:
+        // they are drawn over the view instead (the ghost run first, fainter).
+        if let Some((placement, params)) = &key_pose(self.key.as_ref()) {
+            let painter = ui.painter_at(response.rect);
+            let model = &doc.project.model;
+            let draw = |params: &[f64; PARAM_COUNT], alpha: u8, ghost: bool| {
+                for (part, a, b) in model_wireframe(model, placement, params) {
+                    let to = |p: DVec3| {
+                        self.viewport
+                            .screen_from_world(response.rect, p.as_vec3().to_array())
+                    };
+                    let (Some(pa), Some(pb)) = (to(a), to(b)) else {
+                        continue;
+                    };
+                    let c = if ghost {
+                        Color32::from_gray(170)
+                    } else {
+                        PART_COLOURS[part as usize]
+                    };
+                    let colour = Color32::from_rgba_unmultiplied(c.r(), c.g(), c.b(), alpha);
+                    painter.line_segment([pa, pb], egui::Stroke::new(1.5, colour));
+                }
+            };
+            if let Some(g) = self.key.as_ref().and_then(|k| k.ghost) {
+                draw(&g, MODEL_GHOST_ALPHA, true);
+            }
+            draw(params, MODEL_ALPHA, false);
+        }
     }
 
     fn side_ui(
@@ -170,13 +202,19 @@ impl VolumePanel {
             Some((d, Ok(hull))) => {
                 ui.label(format!("Frame {}: {} voxels carved", d.frame, hull.count()));
                 if let Some(skin) = &hull.skin {
-                    ui.label(format!("{} of them seen as skin (the arm volume)", skin.count()));
+                    ui.label(format!(
+                        "{} of them seen as skin (the arm volume)",
+                        skin.count()
+                    ));
                 }
                 ui.label(format!(
                     "silhouettes {:.1} ms, carve {:.1} ms",
                     d.silhouette_ms, d.carve_ms
                 ));
-                ui.label(format!("{} voxels drawn (the surface)", self.scene.voxels.len()));
+                ui.label(format!(
+                    "{} voxels drawn (the surface)",
+                    self.scene.voxels.len()
+                ));
             }
             Some((_, Err(e))) => {
                 ui.colored_label(Color32::LIGHT_RED, e);
@@ -226,15 +264,23 @@ impl VolumePanel {
 fn carve_ui(ui: &mut egui::Ui, carve: &mut CarveConfig) {
     ui.label("Carving");
     ui.horizontal(|ui| {
-        ui.selectable_value(&mut carve.volume, ArmVolume::OcclusionAware, "Occlusion-aware");
-        ui.selectable_value(&mut carve.volume, ArmVolume::Silhouette, "Silhouette (paper)");
+        ui.selectable_value(
+            &mut carve.volume,
+            ArmVolume::OcclusionAware,
+            "Occlusion-aware",
+        );
+        ui.selectable_value(
+            &mut carve.volume,
+            ArmVolume::Silhouette,
+            "Silhouette (paper)",
+        );
     });
     if carve.volume == ArmVolume::OcclusionAware {
-        ui.add(egui::Slider::new(&mut carve.min_skin_views, 1..=4).text("Views that must see skin"));
+        ui.add(
+            egui::Slider::new(&mut carve.min_skin_views, 1..=4).text("Views that must see skin"),
+        );
     }
-    ui.add(
-        egui::Slider::new(&mut carve.max_rejections, 0..=2).text("Cameras allowed to reject"),
-    );
+    ui.add(egui::Slider::new(&mut carve.max_rejections, 0..=2).text("Cameras allowed to reject"));
     ui.horizontal(|ui| {
         ui.label("Outside a camera's image:");
         ui.selectable_value(&mut carve.outside, OutsidePolicy::Ignore, "no say");
@@ -247,12 +293,14 @@ fn grid_ui(ui: &mut egui::Ui, grid: &mut Grid) {
     egui::Grid::new("grid_fields").show(ui, |ui| {
         let label = ui.label("origin");
         for v in &mut grid.origin_cm {
-            ui.add(egui::DragValue::new(v).speed(1.0)).labelled_by(label.id);
+            ui.add(egui::DragValue::new(v).speed(1.0))
+                .labelled_by(label.id);
         }
         ui.end_row();
         let label = ui.label("voxels");
         for n in &mut grid.dims {
-            ui.add(egui::DragValue::new(n).range(1..=1000)).labelled_by(label.id);
+            ui.add(egui::DragValue::new(n).range(1..=1000))
+                .labelled_by(label.id);
         }
         ui.end_row();
         let label = ui.label("voxel size");
@@ -268,6 +316,10 @@ fn grid_ui(ui: &mut egui::Ui, grid: &mut Grid) {
     if ui.button("Paper's grid (1 cm, 150 x 150 x 100)").clicked() {
         *grid = Grid::default();
     }
+}
+
+fn key_pose(key: Option<&SceneKey>) -> Option<(TorsoPlacement, [f64; PARAM_COUNT])> {
+    key?.model
 }
 
 fn empty_scene() -> Scene {
@@ -425,19 +477,14 @@ fn build_scene(doc: &Document, data: Option<&FrameData>, key: &SceneKey, generat
         let Ok(camera) = cam.camera() else {
             continue;
         };
-        lines.extend(frustum_lines(&camera, CAMERA_COLOURS[c % CAMERA_COLOURS.len()]));
-        labels.push((camera.center_in_world().as_vec3().to_array(), cam.name.clone()));
-    }
-    let model = &doc.project.model;
-    if let Some((placement, params)) = &key.model {
-        for (part, a, b) in model_wireframe(model, placement, params) {
-            lines.push(line(a, b, PART_COLOURS[part as usize]));
-        }
-        if let Some(ghost) = &key.ghost {
-            for (_, a, b) in model_wireframe(model, placement, ghost) {
-                lines.push(line(a, b, Color32::from_gray(110)));
-            }
-        }
+        lines.extend(frustum_lines(
+            &camera,
+            CAMERA_COLOURS[c % CAMERA_COLOURS.len()],
+        ));
+        labels.push((
+            camera.center_in_world().as_vec3().to_array(),
+            cam.name.clone(),
+        ));
     }
     Scene {
         origin_cm: grid.origin_cm.map(|v| v as f32),

@@ -24,6 +24,10 @@ pub struct Cli {
     /// Project to open in the workbench (default: the built-in demo).
     #[arg(long, global = false)]
     pub project: Option<PathBuf>,
+    /// Open the workbench, visit every panel (tracking once for the Track panel), save a
+    /// screenshot of each into this folder as `workbench_PANEL.png`, and quit.
+    #[arg(long, global = false, value_name = "DIR")]
+    pub screenshots: Option<PathBuf>,
     #[command(subcommand)]
     pub command: Option<Command>,
 }

@@ -3,7 +3,10 @@
 //! A voxel is kept when its centre projects inside the silhouette of every camera that sees
 //! it, or, with `max_rejections = k`, when at most k cameras reject it (tolerates one bad
 //! silhouette). Voxels whose centre falls outside a camera's image follow
-//! [`OutsidePolicy`]: by default that camera has no say ("every camera that sees it").
+//! [`OutsidePolicy`]: by default that camera has no say ("every camera that sees it"). A voxel
+//! seen by fewer than `min_views` cameras is never kept: one view alone says nothing about
+//! depth, so without this rule the part of the grid only one camera sees would hold that
+//! camera's whole viewing cone.
 //!
 //! Speed: [`Carver::new`] precomputes, per camera, the pixel of every voxel centre (stored
 //! block by block, 8x8x8 voxels, so a block's voxels are contiguous) and each block's
@@ -62,17 +65,21 @@ pub struct CarveConfig {
     pub max_rejections: usize,
     /// Occlusion-aware mode: views that must see skin for a voxel to count as arm.
     pub min_skin_views: usize,
+    /// Cameras that must see a voxel (its centre inside their image) for it to be kept.
+    pub min_views: usize,
 }
 
 impl Default for CarveConfig {
     /// Strict intersection over the cameras that see a voxel; skin needs 2 views, the fewest
-    /// that still triangulate (one view alone cannot tell skin in front from skin behind).
+    /// that still triangulate (one view alone cannot tell skin in front from skin behind), and
+    /// so does any kept voxel (`min_views`), for the same reason.
     fn default() -> Self {
         Self {
             volume: ArmVolume::OcclusionAware,
             outside: OutsidePolicy::Ignore,
             max_rejections: 0,
             min_skin_views: 2,
+            min_views: 2,
         }
     }
 }
@@ -239,6 +246,20 @@ impl Carver {
             .count()
     }
 
+    /// Cameras that may see some voxel of a block (its rectangle is not wholly outside).
+    fn block_views(&self, block: usize) -> usize {
+        (0..self.cameras.len())
+            .filter(|&c| !matches!(self.tables.rect(c, block), BlockRect::Outside))
+            .count()
+    }
+
+    /// Cameras whose image holds the centre of a voxel (by block-major offset).
+    fn voxel_views(&self, offset: usize) -> usize {
+        (0..self.cameras.len())
+            .filter(|&c| self.tables.pixel_of_offset(c, offset) != OUTSIDE)
+            .count()
+    }
+
     /// Rejections of one voxel (by block-major offset), stopping once `stop` is reached.
     fn voxel_rejections(
         &self,
@@ -287,12 +308,17 @@ impl Carver {
         let with_skin = masks.iter().any(|m| m.skin.is_some());
         let kept: Vec<(u32, bool)> = (0..self.tables.block_count())
             .into_par_iter()
-            .filter(|&b| self.block_rejections(b, masks, config.outside) <= k)
+            .filter(|&b| {
+                self.block_views(b) >= config.min_views
+                    && self.block_rejections(b, masks, config.outside) <= k
+            })
             .flat_map_iter(|b| {
                 let range = self.tables.block_range(b);
                 let mut out = Vec::new();
                 for offset in range {
-                    if self.voxel_rejections(offset, masks, config.outside, k + 1) <= k {
+                    if self.voxel_rejections(offset, masks, config.outside, k + 1) <= k
+                        && self.voxel_views(offset) >= config.min_views
+                    {
                         let skin =
                             with_skin && self.skin_views(offset, masks) >= config.min_skin_views;
                         out.push((self.tables.linear(offset), skin));
@@ -332,11 +358,16 @@ impl Carver {
         let n = self.cameras.len();
         let per_block: Vec<Vec<(usize, u32)>> = (0..self.tables.block_count())
             .into_par_iter()
-            .filter(|&b| self.block_rejections(b, masks, config.outside) <= k + 1)
+            .filter(|&b| {
+                self.block_views(b) >= config.min_views
+                    && self.block_rejections(b, masks, config.outside) <= k + 1
+            })
             .map(|b| {
                 let mut out = Vec::new();
                 for offset in self.tables.block_range(b) {
-                    if self.voxel_rejections(offset, masks, config.outside, k + 2) != k + 1 {
+                    if self.voxel_rejections(offset, masks, config.outside, k + 2) != k + 1
+                        || self.voxel_views(offset) < config.min_views
+                    {
                         continue;
                     }
                     for (c, m) in masks.iter().enumerate() {

@@ -126,15 +126,11 @@ impl FramePipeline {
         let old = std::mem::replace(&mut self.project, project);
         let geometry_changed = old.grid != self.project.grid
             || old.cameras.len() != self.project.cameras.len()
-            || old
-                .cameras
-                .iter()
-                .zip(&self.project.cameras)
-                .any(|(a, b)| {
-                    a.image_from_world != b.image_from_world
-                        || a.distortion != b.distortion
-                        || a.image_size_px != b.image_size_px
-                });
+            || old.cameras.iter().zip(&self.project.cameras).any(|(a, b)| {
+                a.image_from_world != b.image_from_world
+                    || a.distortion != b.distortion
+                    || a.image_size_px != b.image_size_px
+            });
         if geometry_changed {
             self.carver = Carver::new(self.project.grid, self.project.solved_cameras()?)?;
         }

@@ -13,7 +13,9 @@ use super::common::{click_at, harness, project_copy, show_panel, studio_dir};
 /// hundred px loses ~1e-4 px; a hundred times that is still far below a pixel.
 const PIXEL_TOL_PX: f64 = 1e-2;
 
-fn calibrate_harness(path: &std::path::Path) -> egui_kittest::Harness<'static, voxarm::app::WorkbenchApp> {
+fn calibrate_harness(
+    path: &std::path::Path,
+) -> egui_kittest::Harness<'static, voxarm::app::WorkbenchApp> {
     let mut h = harness(path);
     show_panel(&mut h, Panel::Calibrate);
     h

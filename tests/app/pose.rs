@@ -20,7 +20,10 @@ fn refine_raises_the_match_ratio_from_a_perturbed_pose() {
     let mut harness = harness(&path);
     show_panel(&mut harness, Panel::Pose);
     wait_for_frame(&mut harness);
-    let truth = doc(&harness).project.initial_pose.expect("the studio writes the true first pose");
+    let truth = doc(&harness)
+        .project
+        .initial_pose
+        .expect("the studio writes the true first pose");
     let at_truth = combined(&harness);
     assert!(at_truth > doc(&harness).project.fit.threshold, "{at_truth}");
     // Bend both elbows away from the truth through their sliders.

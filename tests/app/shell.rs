@@ -31,7 +31,10 @@ fn undo_restores_the_previous_click_and_redo_brings_the_new_one_back() {
     };
     click_at(&mut harness, screen);
     let moved = click_of(harness.state(), point).expect("still clicked");
-    assert!((moved[0] - before[0] - 6.0).abs() < 0.01, "{moved:?} vs {before:?}");
+    assert!(
+        (moved[0] - before[0] - 6.0).abs() < 0.01,
+        "{moved:?} vs {before:?}"
+    );
     assert!(doc(&harness).can_undo());
 
     harness.get_by_label("Undo").click();
@@ -39,7 +42,11 @@ fn undo_restores_the_previous_click_and_redo_brings_the_new_one_back() {
     assert_eq!(click_of(harness.state(), point), Some(before));
     // The solve follows the undone click.
     let report = doc(&harness).calibration[0].as_ref().expect("solvable");
-    let p = report.points.iter().find(|p| p.point == point).expect("in the report");
+    let p = report
+        .points
+        .iter()
+        .find(|p| p.point == point)
+        .expect("in the report");
     assert_eq!(p.clicked_px, before);
 
     harness.get_by_label("Redo").click();
@@ -55,19 +62,26 @@ fn a_threshold_drag_is_one_undo_step() {
     let doc = app.doc.as_mut().expect("open");
     for t in [10.0, 11.0, 12.0, 13.0] {
         doc.edit("silhouette Linked threshold", |p| {
-            p.silhouette.difference.threshold =
-                voxarm::engine::silhouette::Threshold::Levels(t);
+            p.silhouette.difference.threshold = voxarm::engine::silhouette::Threshold::Levels(t);
         });
     }
     assert!(doc.undo());
-    assert!(!doc.can_undo(), "the four edits of one drag merge into one step");
-    assert_eq!(doc.project, Project::load(&path).map(|mut p| {
-        // The loaded document holds the matrices solved from the clicks.
-        for (a, b) in p.cameras.iter_mut().zip(&doc.project.cameras) {
-            a.image_from_world = b.image_from_world;
-        }
-        p
-    }).expect("reload"));
+    assert!(
+        !doc.can_undo(),
+        "the four edits of one drag merge into one step"
+    );
+    assert_eq!(
+        doc.project,
+        Project::load(&path)
+            .map(|mut p| {
+                // The loaded document holds the matrices solved from the clicks.
+                for (a, b) in p.cameras.iter_mut().zip(&doc.project.cameras) {
+                    a.image_from_world = b.image_from_world;
+                }
+                p
+            })
+            .expect("reload")
+    );
 }
 
 #[test]
@@ -116,11 +130,41 @@ fn save_as_elsewhere_keeps_the_images_reachable() {
     let target = other.join("moved.json");
     harness.state_mut().save_as(&target);
     harness.run();
-    assert_eq!(doc(&harness).path, target, "{}", harness.state().status.text);
+    assert_eq!(
+        doc(&harness).path,
+        target,
+        "{}",
+        harness.state().status.text
+    );
     // The moved project still finds its frames: the worker carves frame 0 from it.
     wait_for_frame(&mut harness);
     let data = harness.state().frame_data.as_ref().expect("processed");
     assert!(data.hull.as_ref().is_ok_and(|h| h.count() > 0));
     let reopened = Project::load(&target).expect("saved");
-    assert!(reopened.cameras[0].images.frames.as_deref().is_some_and(|f| std::path::Path::new(f).is_absolute()));
+    assert!(
+        reopened.cameras[0]
+            .images
+            .frames
+            .as_deref()
+            .is_some_and(|f| std::path::Path::new(f).is_absolute())
+    );
+}
+
+#[test]
+fn looking_at_every_panel_edits_nothing() {
+    let mut harness = harness(&super::common::studio_dir().join("project.json"));
+    for panel in Panel::ALL {
+        show_panel(&mut harness, panel);
+        wait_for_frame(&mut harness);
+        harness.run();
+        let d = doc(&harness);
+        let on_disk = Project::load(&d.path).expect("reload");
+        assert!(
+            !d.is_dirty(),
+            "showing {panel:?} changed the project: {:?} vs {:?}",
+            d.project.initial_pose,
+            on_disk.initial_pose
+        );
+        assert!(!d.can_undo(), "showing {panel:?} recorded an edit");
+    }
 }

@@ -19,7 +19,9 @@ fn mask_pixels(app: &WorkbenchApp) -> Vec<usize> {
 
 fn hull_voxels(app: &WorkbenchApp) -> usize {
     let data = app.frame_data.as_ref().expect("a processed frame");
-    data.hull.as_ref().map_or(0, voxarm::engine::carve::Hull::count)
+    data.hull
+        .as_ref()
+        .map_or(0, voxarm::engine::carve::Hull::count)
 }
 
 #[test]
@@ -28,13 +30,19 @@ fn moving_the_threshold_slider_changes_the_masks() {
     let mut harness = harness(&path);
     show_panel(&mut harness, Panel::Silhouettes);
     wait_for_frame(&mut harness);
-    assert_eq!(doc(&harness).project.silhouette.mode, SilhouetteMode::SkinAndForeground);
+    assert_eq!(
+        doc(&harness).project.silhouette.mode,
+        SilhouetteMode::SkinAndForeground
+    );
     // Whole-person masks: the background difference alone decides.
     harness.get_by_label("Mode").click();
     harness.run();
     harness.get_by_label("Background difference").click();
     harness.run();
-    assert_eq!(doc(&harness).project.silhouette.mode, SilhouetteMode::Difference);
+    assert_eq!(
+        doc(&harness).project.silhouette.mode,
+        SilhouetteMode::Difference
+    );
     harness
         .get_by_label("Threshold from the image noise (auto)")
         .click();
@@ -57,7 +65,10 @@ fn moving_the_threshold_slider_changes_the_masks() {
     }
     // The volume followed: smaller silhouettes carve a smaller hull.
     let high_hull = hull_voxels(harness.state());
-    assert!(high_hull < low_hull, "{high_hull} voxels at 120 levels vs {low_hull} at 20");
+    assert!(
+        high_hull < low_hull,
+        "{high_hull} voxels at 120 levels vs {low_hull} at 20"
+    );
     // Undo brings the previous masks back.
     harness.get_by_label("Undo").click();
     harness.run();

@@ -23,7 +23,9 @@ fn tracking_runs_both_ways_and_the_kalman_toggle_switches_the_primary_run() {
     assert!(primary.kalman);
     let on_series: Vec<[f64; 8]> = primary.frames.iter().map(|f| f.params_deg).collect();
 
-    harness.get_by_label("Kalman filter on (primary run)").click();
+    harness
+        .get_by_label("Kalman filter on (primary run)")
+        .click();
     harness.run();
     let app = harness.state();
     let primary = app.track.primary().expect("a primary run");

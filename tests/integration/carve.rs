@@ -22,7 +22,7 @@ fn reference(grid: &Grid, cameras: &[Camera], masks: &[Mask], config: &CarveConf
     let mut out = Vec::new();
     for v in 0..grid.len() {
         let centre = grid.center_of_index(v);
-        let mut rejections = 0;
+        let (mut rejections, mut views) = (0, 0);
         for (cam, mask) in cameras.iter().zip(masks) {
             let (px, depth) = cam.project_with_depth(centre);
             let (x, y) = (px.x.floor(), px.y.floor());
@@ -37,8 +37,9 @@ fn reference(grid: &Grid, cameras: &[Camera], masks: &[Mask], config: &CarveConf
                 config.outside == OutsidePolicy::Reject
             };
             rejections += usize::from(rejected);
+            views += usize::from(inside);
         }
-        if rejections <= config.max_rejections {
+        if rejections <= config.max_rejections && views >= config.min_views {
             out.push(v as u32);
         }
     }
@@ -120,6 +121,7 @@ fn fast_carve_equals_the_reference_voxel_for_voxel() {
                 OutsidePolicy::Reject
             },
             max_rejections: trial % 3 % n,
+            min_views: trial % 4 % (n + 1),
             ..CarveConfig::default()
         };
         let carver = Carver::new(grid, cameras.clone()).unwrap();
@@ -138,6 +140,38 @@ fn fast_carve_equals_the_reference_voxel_for_voxel() {
 }
 
 #[test]
+fn a_kept_voxel_is_seen_by_at_least_min_views_cameras() {
+    let cameras = rig::cameras(4, 160, 120, RadialDistortion::default()).unwrap();
+    // Full masks: every camera that sees a voxel keeps it, so only the view count decides.
+    let masks: Vec<Mask> = (0..4)
+        .map(|_| Mask::from_fn(160, 120, |_, _| true))
+        .collect();
+    let grid = Grid {
+        origin_cm: [-300.0, -300.0, -100.0],
+        voxel_cm: 10.0,
+        dims: [60, 60, 40],
+    };
+    let carver = Carver::new(grid, cameras).unwrap();
+    let mut counts = Vec::new();
+    for min_views in 1..=4 {
+        let config = CarveConfig {
+            min_views,
+            ..CarveConfig::default()
+        };
+        let hull = carver.carve(&masks_of(&masks), &config).unwrap();
+        for &v in &hull.occupied {
+            let views = (0..4)
+                .filter(|&c| carver.pixel_of(c, v as usize) != voxarm::engine::carve::OUTSIDE)
+                .count();
+            assert!(views >= min_views, "voxel {v}: {views} views < {min_views}");
+        }
+        counts.push(hull.count());
+    }
+    // This grid reaches past every camera's field of view: each step drops voxels.
+    assert!(counts.windows(2).all(|w| w[1] < w[0]), "{counts:?}");
+}
+
+#[test]
 fn more_cameras_never_add_voxels_and_kept_voxels_lie_in_every_silhouette() {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let cameras = rig::cameras(6, 160, 120, RadialDistortion::default()).unwrap();
@@ -147,7 +181,13 @@ fn more_cameras_never_add_voxels_and_kept_voxels_lie_in_every_silhouette() {
         voxel_cm: 3.0,
         dims: [50, 50, 34],
     };
-    let config = CarveConfig::default();
+    // The visual hull proper: every camera that sees a voxel must agree, and one view is
+    // enough to keep it. (The default `min_views = 2` drops voxels only one camera sees; a
+    // new camera can then add the voxels it is the second view of.)
+    let config = CarveConfig {
+        min_views: 1,
+        ..CarveConfig::default()
+    };
     let mut previous: Option<Vec<u32>> = None;
     for n in 1..=6 {
         let carver = Carver::new(grid, cameras[..n].to_vec()).unwrap();

@@ -1,5 +1,5 @@
-//! GPU side of the 3D viewport: the pipelines, each view's render target and scene buffers,
-//! and the `egui_wgpu` paint callback.
+//! GPU side of the 3D viewport: each view's render target and scene buffers, and the
+//! `egui_wgpu` paint callback (the pipelines are in `pipelines.rs`).
 //!
 //! egui's render pass may have no depth attachment (kittest's has none, eframe's only with
 //! `NativeOptions::depth_buffer`), so [`ViewCallback::prepare`] renders the scene into the
@@ -11,21 +11,16 @@
 //! only when the scene's `generation` changes.
 
 use std::collections::HashMap;
-use std::future::Future;
 use std::sync::Arc;
-use std::task::{Context, Poll, Waker};
 
 use glam::{Mat4, Vec3};
 
 use super::Scene;
 use super::faces::{self, GpuVoxel};
+use super::pipelines::{
+    BlitUniform, COLOUR_FORMAT, DEPTH_FORMAT, LineVertex, Pipelines, SceneUniform,
+};
 
-/// The scene target holds gamma-encoded colours, as egui's own textures do, so the blit can
-/// copy them into egui's (non-sRGB) framebuffer unchanged.
-const COLOUR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
-/// Supported everywhere with render-attachment use; 32-bit float keeps far grid lines from
-/// z-fighting at the few-metre distances of a capture volume.
-const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 /// Dark grey (gamma-encoded): light voxels, lines and labels all read against it.
 const BACKGROUND: wgpu::Color = wgpu::Color {
     r: 0.11,
@@ -38,35 +33,9 @@ const VERTICES_PER_VOXEL: u32 = 18;
 /// Vertex buffers start at this size and double, so a growing scene reallocates rarely.
 const MIN_BUFFER_BYTES: u64 = 64 * 1024;
 
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct SceneUniform {
-    clip_from_world: [f32; 16],
-    eye_cm: [f32; 4],
-    origin_cm: [f32; 4],
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct BlitUniform {
-    origin_px: [f32; 4],
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct LineVertex {
-    position_cm: [f32; 3],
-    rgba: u32,
-}
-
 /// Pipelines shared by all viewports, plus each viewport's [`View`].
 pub struct Renderer {
-    scene_layout: wgpu::BindGroupLayout,
-    blit_layout: wgpu::BindGroupLayout,
-    opaque: wgpu::RenderPipeline,
-    ghost: wgpu::RenderPipeline,
-    lines: wgpu::RenderPipeline,
-    blit: wgpu::RenderPipeline,
+    pipelines: Pipelines,
     views: HashMap<u64, View>,
 }
 
@@ -74,8 +43,11 @@ pub struct Renderer {
 pub fn install(render_state: &egui_wgpu::RenderState) -> Result<(), String> {
     let mut egui_renderer = render_state.renderer.write();
     if egui_renderer.callback_resources.get::<Renderer>().is_none() {
-        let renderer = Renderer::new(&render_state.device, render_state.target_format)?;
-        egui_renderer.callback_resources.insert(renderer);
+        let pipelines = Pipelines::new(&render_state.device, render_state.target_format)?;
+        egui_renderer.callback_resources.insert(Renderer {
+            pipelines,
+            views: HashMap::new(),
+        });
     }
     Ok(())
 }
@@ -89,95 +61,6 @@ pub fn forget_view(render_state: &egui_wgpu::RenderState, id: u64) {
 }
 
 impl Renderer {
-    /// Builds the pipelines; a validation error (an adapter that lacks something) is returned
-    /// instead of reaching wgpu's uncaptured-error handler, which panics.
-    fn new(device: &wgpu::Device, target_format: wgpu::TextureFormat) -> Result<Self, String> {
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("viewport.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("viewport.wgsl").into()),
-        });
-        let scene_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("viewport scene"),
-            entries: &[uniform_entry(0, wgpu::ShaderStages::VERTEX)],
-        });
-        let blit_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("viewport blit"),
-            entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 1,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                    count: None,
-                },
-                uniform_entry(2, wgpu::ShaderStages::FRAGMENT),
-            ],
-        });
-        let scene_pipeline_layout = pipeline_layout(device, &scene_layout);
-        let kit = PipelineKit {
-            device,
-            module: &module,
-            layout: &scene_pipeline_layout,
-        };
-        let voxel_attributes = wgpu::vertex_attr_array![0 => Uint32x3, 1 => Uint32, 2 => Uint32];
-        let voxel_buffer = wgpu::VertexBufferLayout {
-            array_stride: size_of::<GpuVoxel>() as u64,
-            step_mode: wgpu::VertexStepMode::Instance,
-            attributes: &voxel_attributes,
-        };
-        let line_attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Uint32];
-        let line_buffer = wgpu::VertexBufferLayout {
-            array_stride: size_of::<LineVertex>() as u64,
-            step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &line_attributes,
-        };
-        let opaque = kit.scene_pipeline("vs_voxel", &voxel_buffer, Pass::Opaque);
-        let ghost = kit.scene_pipeline("vs_voxel", &voxel_buffer, Pass::Ghost);
-        let lines = kit.scene_pipeline("vs_line", &line_buffer, Pass::Lines);
-        let blit_pipeline_layout = pipeline_layout(device, &blit_layout);
-        let blit = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("viewport blit"),
-            layout: Some(&blit_pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_blit"),
-                compilation_options: wgpu::PipelineCompilationOptions::default(),
-                buffers: &[],
-            },
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: None,
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some(if target_format.is_srgb() {
-                    "fs_blit_linear"
-                } else {
-                    "fs_blit"
-                }),
-                compilation_options: wgpu::PipelineCompilationOptions::default(),
-                targets: &[Some(target_format.into())],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
-        if let Some(error) = ready(scope.pop()).flatten() {
-            return Err(format!("cannot build the 3D view's pipelines: {error}"));
-        }
-        Ok(Self {
-            scene_layout,
-            blit_layout,
-            opaque,
-            ghost,
-            lines,
-            blit,
-            views: HashMap::new(),
-        })
-    }
-
     /// Renders `frame` into its view's target (recorded into `encoder`).
     fn render(
         &mut self,
@@ -192,9 +75,14 @@ impl Renderer {
         let view = self
             .views
             .entry(frame.view_id)
-            .or_insert_with(|| View::new(device, &self.scene_layout));
+            .or_insert_with(|| View::new(device, &self.pipelines.scene_layout));
         if view.target.as_ref().is_none_or(|t| t.size_px != size_px) {
-            view.target = Some(Target::new(device, &self.blit_layout, view, size_px));
+            view.target = Some(Target::new(
+                device,
+                &self.pipelines.blit_layout,
+                view,
+                size_px,
+            ));
         }
         view.upload_scene(device, queue, &frame.scene);
 
@@ -244,7 +132,7 @@ impl Renderer {
         if let Some(buffer) = view.voxels.buffer.as_ref().filter(|_| voxels > 0) {
             pass.set_vertex_buffer(0, buffer.slice(..));
             if opaque > 0 {
-                pass.set_pipeline(&self.opaque);
+                pass.set_pipeline(&self.pipelines.opaque);
                 pass.draw(0..VERTICES_PER_VOXEL, 0..opaque);
             }
         }
@@ -254,13 +142,13 @@ impl Renderer {
             .as_ref()
             .filter(|_| view.line_vertices > 0)
         {
-            pass.set_pipeline(&self.lines);
+            pass.set_pipeline(&self.pipelines.lines);
             pass.set_vertex_buffer(0, buffer.slice(..));
             pass.draw(0..view.line_vertices, 0..1);
         }
         // Ghosts last, without depth writes, so opaque voxels and lines show through them.
         if let Some(buffer) = view.voxels.buffer.as_ref().filter(|_| voxels > opaque) {
-            pass.set_pipeline(&self.ghost);
+            pass.set_pipeline(&self.pipelines.ghost);
             pass.set_vertex_buffer(0, buffer.slice(..));
             pass.draw(0..VERTICES_PER_VOXEL, opaque..voxels);
         }
@@ -503,97 +391,9 @@ impl egui_wgpu::CallbackTrait for ViewCallback {
         else {
             return;
         };
-        pass.set_pipeline(&renderer.blit);
+        pass.set_pipeline(&renderer.pipelines.blit);
         pass.set_bind_group(0, &target.blit_bind, &[]);
         pass.draw(0..3, 0..1);
-    }
-}
-
-/// Which of the three scene pipelines to build.
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Pass {
-    Opaque,
-    Lines,
-    Ghost,
-}
-
-struct PipelineKit<'a> {
-    device: &'a wgpu::Device,
-    module: &'a wgpu::ShaderModule,
-    layout: &'a wgpu::PipelineLayout,
-}
-
-impl PipelineKit<'_> {
-    fn scene_pipeline(
-        &self,
-        vertex_entry: &str,
-        buffer: &wgpu::VertexBufferLayout<'_>,
-        pass: Pass,
-    ) -> wgpu::RenderPipeline {
-        let (topology, blend, depth_write) = match pass {
-            Pass::Opaque => (wgpu::PrimitiveTopology::TriangleList, None, true),
-            Pass::Lines => (
-                wgpu::PrimitiveTopology::LineList,
-                Some(wgpu::BlendState::ALPHA_BLENDING),
-                true,
-            ),
-            Pass::Ghost => (
-                wgpu::PrimitiveTopology::TriangleList,
-                Some(wgpu::BlendState::ALPHA_BLENDING),
-                false,
-            ),
-        };
-        self.device
-            .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(vertex_entry),
-                layout: Some(self.layout),
-                vertex: wgpu::VertexState {
-                    module: self.module,
-                    entry_point: Some(vertex_entry),
-                    compilation_options: wgpu::PipelineCompilationOptions::default(),
-                    buffers: &[Some(buffer.clone())],
-                },
-                primitive: wgpu::PrimitiveState {
-                    topology,
-                    // Only eye-facing faces are emitted (see `vs_voxel`): nothing to cull.
-                    cull_mode: None,
-                    ..Default::default()
-                },
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: DEPTH_FORMAT,
-                    depth_write_enabled: Some(depth_write),
-                    // LessEqual: a line along a voxel edge wins over the face it lies on.
-                    depth_compare: Some(wgpu::CompareFunction::LessEqual),
-                    stencil: wgpu::StencilState::default(),
-                    bias: wgpu::DepthBiasState::default(),
-                }),
-                multisample: wgpu::MultisampleState::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: self.module,
-                    entry_point: Some("fs_colour"),
-                    compilation_options: wgpu::PipelineCompilationOptions::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format: COLOUR_FORMAT,
-                        blend,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-    }
-}
-
-fn uniform_entry(binding: u32, visibility: wgpu::ShaderStages) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility,
-        ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Uniform,
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        },
-        count: None,
     }
 }
 
@@ -604,25 +404,4 @@ fn uniform_buffer<T>(device: &wgpu::Device, label: &str) -> wgpu::Buffer {
         usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     })
-}
-
-fn pipeline_layout(device: &wgpu::Device, layout: &wgpu::BindGroupLayout) -> wgpu::PipelineLayout {
-    device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-        label: None,
-        bind_group_layouts: &[Some(layout)],
-        immediate_size: 0,
-    })
-}
-
-/// The value of a future that is already complete (native wgpu resolves error scopes at
-/// once); None if it is still pending.
-fn ready<T>(future: impl Future<Output = T>) -> Option<T> {
-    let mut future = std::pin::pin!(future);
-    match future
-        .as_mut()
-        .poll(&mut Context::from_waker(Waker::noop()))
-    {
-        Poll::Ready(value) => Some(value),
-        Poll::Pending => None,
-    }
 }

@@ -13,6 +13,7 @@
 
 mod faces;
 mod gpu;
+mod pipelines;
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -108,8 +109,10 @@ pub struct Viewport {
     distance_cm: f32,
     /// The last framed box (double click frames it again).
     home_cm: Option<([f32; 3], [f32; 3])>,
-    /// Width / height of the last drawn view.
-    aspect: f32,
+    /// Width / height of the last drawn view; None before the first.
+    aspect: Option<f32>,
+    /// A box was framed before the view's shape was known: frame it again at the first draw.
+    reframe_pending: bool,
     last_frame_ms: f32,
 }
 
@@ -134,7 +137,8 @@ impl Viewport {
             pitch_rad: DEFAULT_PITCH_RAD,
             distance_cm: DEFAULT_DISTANCE_CM,
             home_cm: None,
-            aspect: 1.0,
+            aspect: None,
+            reframe_pending: false,
             last_frame_ms: 0.0,
         }
     }
@@ -160,9 +164,11 @@ impl Viewport {
             return;
         }
         self.home_cm = Some((min_cm, max_cm));
+        self.reframe_pending = self.aspect.is_none();
         self.target_cm = (min + max) * 0.5;
         let radius_cm = (max - min).length() * 0.5;
-        let half_fov_x = ((FOV_Y_RAD * 0.5).tan() * self.aspect).atan();
+        let aspect = self.aspect.unwrap_or(1.0);
+        let half_fov_x = ((FOV_Y_RAD * 0.5).tan() * aspect).atan();
         let half_fov = (FOV_Y_RAD * 0.5).min(half_fov_x);
         self.distance_cm =
             (radius_cm / half_fov.sin() * FRAME_MARGIN).clamp(MIN_DISTANCE_CM, MAX_DISTANCE_CM);
@@ -236,7 +242,13 @@ impl Viewport {
     ) -> egui::Response {
         let size = size.max(Vec2::splat(MIN_SIZE_PT));
         let (rect, response) = ui.allocate_exact_size(size, Sense::click_and_drag());
-        self.aspect = rect.aspect_ratio();
+        let aspect = rect.aspect_ratio();
+        self.aspect = Some(aspect);
+        if self.reframe_pending
+            && let Some((min_cm, max_cm)) = self.home_cm
+        {
+            self.frame_box(min_cm, max_cm);
+        }
         if let Some(message) = &self.unavailable {
             ui.painter()
                 .rect_filled(rect, 0.0, ui.visuals().extreme_bg_color);
@@ -249,7 +261,7 @@ impl Viewport {
         let callback = gpu::ViewCallback {
             view_id: self.id,
             scene: Arc::clone(scene),
-            clip_from_world: self.clip_from_world(self.aspect),
+            clip_from_world: self.clip_from_world(aspect),
             eye_cm: self.eye_cm(),
             rect,
         };
@@ -376,7 +388,7 @@ mod tests {
     #[test]
     fn up_is_up_and_the_framed_box_fits() {
         let mut view = Viewport::new(None);
-        view.aspect = rect().aspect_ratio();
+        view.aspect = Some(rect().aspect_ratio());
         let (min, max) = ([-50.0, -50.0, 0.0], [50.0, 50.0, 100.0]);
         view.frame_box(min, max);
         let (Some(low), Some(high)) = (
