@@ -331,7 +331,7 @@ impl WorkbenchApp {
             match result {
                 Ok(path) => self.open_path(&path),
                 Err(e) => {
-                    self.set_status(Level::Error, format!("the studio could not render: {e}"))
+                    self.set_status(Level::Error, format!("the studio could not render: {e}"));
                 }
             }
         }

@@ -10,7 +10,7 @@ use super::document::Document;
 use super::frame_worker::FrameData;
 use super::views::{self, FrameTextures, MaskView, PART_COLOURS};
 use crate::engine::fit::{self, FitResult};
-use crate::engine::model::{MatchScorer, Part};
+use crate::engine::model::{ArmModel, MatchScorer, Part};
 use crate::engine::pose::{PARAM_COUNT, PARAM_NAMES, TorsoPlacement};
 use crate::engine::project::{InitialPose, Project};
 
@@ -24,6 +24,8 @@ const OUTLINE_ALPHA: u8 = 230;
 pub enum Command {
     None,
     SetPose(InitialPose),
+    /// The arm model's sizes (skeleton lengths, cylinder radii).
+    SetModel(ArmModel),
     /// Run the fitter from the pose shown, on the current frame's volume.
     Refine,
 }
@@ -36,6 +38,13 @@ impl Command {
             Command::None => None,
             Command::SetPose(pose) => {
                 doc.edit("pose", |p| p.initial_pose = Some(pose));
+                None
+            }
+            Command::SetModel(model) => {
+                if let Err(e) = model.validate() {
+                    return Some(format!("model not changed: {e}"));
+                }
+                doc.edit("model", |p| p.model = model);
                 None
             }
             Command::Refine => Some(refine(doc, data)),
@@ -206,6 +215,8 @@ impl PosePanel {
                 ui.weak("(waiting for the carved volume of this frame)");
             }
         }
+        let mut model = doc.project.model.clone();
+        model_ui(ui, &mut model);
         ui.horizontal(|ui| {
             ui.label("Images");
             ui.selectable_value(&mut self.view, MaskView::ImageOnly, "plain");
@@ -221,6 +232,9 @@ impl PosePanel {
         }
         if edited != pose {
             command = Command::SetPose(edited);
+        }
+        if model != doc.project.model {
+            command = Command::SetModel(model);
         }
         command
     }
@@ -254,6 +268,27 @@ impl PosePanel {
             }
         });
     }
+}
+
+/// Model sizes: the skeleton and each part's elliptic cross-section (cm), both arms alike.
+fn model_ui(ui: &mut egui::Ui, model: &mut ArmModel) {
+    egui::CollapsingHeader::new("Arm model (cm)").show(ui, |ui| {
+        let sk = &mut model.skeleton;
+        let field = |ui: &mut egui::Ui, name: &str, v: &mut f64, range: std::ops::RangeInclusive<f64>| {
+            ui.add(egui::Slider::new(v, range).text(name));
+        };
+        field(ui, "upper arm length", &mut sk.upper_arm_cm, 10.0..=50.0);
+        field(ui, "forearm length", &mut sk.forearm_cm, 10.0..=45.0);
+        field(ui, "shoulder height", &mut sk.left_shoulder_in_torso_cm[2], 20.0..=80.0);
+        field(ui, "half shoulder width", &mut sk.left_shoulder_in_torso_cm[1], 5.0..=35.0);
+        for (name, radii) in [
+            ("upper arm", &mut model.upper_arm_radii_cm),
+            ("forearm", &mut model.forearm_radii_cm),
+        ] {
+            field(ui, &format!("{name} radius a"), &mut radii[0], 1.0..=12.0);
+            field(ui, &format!("{name} radius b"), &mut radii[1], 1.0..=12.0);
+        }
+    });
 }
 
 /// A parameter's slider label: "L shoulder flexion" for `left_shoulder_flexion`.

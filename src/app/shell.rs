@@ -365,6 +365,10 @@ impl WorkbenchApp {
                         let dir = doc.path.parent().map(std::path::Path::to_path_buf);
                         self.dialogs.open(Purpose::ExportTrack(format), dir);
                     }
+                    track::Command::ExportHull => {
+                        let dir = doc.path.parent().map(std::path::Path::to_path_buf);
+                        self.dialogs.open(Purpose::ExportHull, dir);
+                    }
                 }
             }
         }

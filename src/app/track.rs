@@ -24,7 +24,7 @@ use crate::engine::track::{self, TrackFrame, TrackRun, export};
 /// Width of the settings column, points.
 pub const SIDE_WIDTH: f32 = 300.0;
 /// Height of one plot, points.
-pub const PLOT_HEIGHT: f32 = 150.0;
+pub const PLOT_HEIGHT: f32 = 118.0;
 const ON_COLOUR: Color32 = Color32::from_rgb(80, 170, 255);
 const OFF_COLOUR: Color32 = Color32::from_rgb(255, 140, 60);
 const TRUTH_COLOUR: Color32 = Color32::from_gray(200);
@@ -76,6 +76,8 @@ pub enum Command {
     GoTo(usize),
     /// Ask for a file name and export the primary run.
     Export(ExportFormat),
+    /// Ask for a file name and export the current frame's hull as a PLY mesh.
+    ExportHull,
 }
 
 /// The outcome of a tracking job, with the project generation it ran on.
@@ -226,6 +228,9 @@ impl TrackPanel {
                     if ui.button(name).clicked() {
                         command = Command::Export(format);
                     }
+                }
+                if ui.button("Hull PLY").on_hover_text("The current frame's carved volume").clicked() {
+                    command = Command::ExportHull;
                 }
             });
         }

@@ -9,3 +9,4 @@ mod shell;
 mod silhouettes;
 mod snapshots;
 mod track;
+mod viewport;
