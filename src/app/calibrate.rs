@@ -16,7 +16,8 @@ use glam::{DVec2, DVec3};
 
 use super::document::Document as LoadedProject;
 use crate::engine::calib::{CalibConfig, CalibReport, Correspondence, Method};
-use crate::engine::project::{Project, ProjectCamera};
+use crate::engine::project::ProjectCamera;
+use crate::engine::pipeline::{CameraImage, PipelineError, camera_image_path, load_camera_image};
 
 /// Residual vectors are a pixel or two long: drawn this many times longer to be seen.
 const RESIDUAL_SCALE: f64 = 10.0;
@@ -441,7 +442,8 @@ impl CalibratePanel {
         project_path: &std::path::Path,
         cam: &ProjectCamera,
     ) -> &ImageSlot {
-        let Some(stored) = &cam.images.calibration else {
+        let Some(path) = camera_image_path(project_path, &cam.images, CameraImage::Calibration)
+        else {
             let key = PathBuf::from(format!("<none>/{}", cam.name));
             return self.images.entry(key).or_insert_with(|| {
                 ImageSlot::Missing(format!(
@@ -450,17 +452,16 @@ impl CalibratePanel {
                 ))
             });
         };
-        let path = Project::resolve(project_path, stored);
         self.images
-            .entry(path.clone())
-            .or_insert_with(|| load_image(ctx, &path))
+            .entry(path)
+            .or_insert_with(|| load_image(ctx, project_path, cam))
     }
 }
 
-fn load_image(ctx: &egui::Context, path: &std::path::Path) -> ImageSlot {
-    match image::open(path) {
-        Ok(img) => {
-            let rgba = img.to_rgba8();
+fn load_image(ctx: &egui::Context, project_path: &std::path::Path, cam: &ProjectCamera) -> ImageSlot {
+    match load_camera_image(project_path, cam, CameraImage::Calibration) {
+        Ok(Some(rgb)) => {
+            let rgba = image::DynamicImage::ImageRgb8(rgb).to_rgba8();
             let size_px = [rgba.width() as usize, rgba.height() as usize];
             let color = egui::ColorImage::from_rgba_unmultiplied(size_px, rgba.as_raw());
             let options = egui::TextureOptions {
@@ -468,13 +469,16 @@ fn load_image(ctx: &egui::Context, path: &std::path::Path) -> ImageSlot {
                 magnification: egui::TextureFilter::Nearest,
                 ..egui::TextureOptions::LINEAR
             };
-            let texture = ctx.load_texture(path.display().to_string(), color, options);
+            let name = format!("calibration/{}/{}", project_path.display(), cam.name);
+            let texture = ctx.load_texture(name, color, options);
             ImageSlot::Loaded { texture, size_px }
         }
-        Err(e) => ImageSlot::Missing(format!(
-            "Cannot read the calibration image {}: {e}",
+        Ok(None) => ImageSlot::Missing(format!("Camera '{}' has no calibration image", cam.name)),
+        Err(PipelineError::Image { path, message }) => ImageSlot::Missing(format!(
+            "Cannot read the calibration image {}: {message}",
             path.display()
         )),
+        Err(e) => ImageSlot::Missing(format!("Cannot show the calibration image: {e}")),
     }
 }
 

@@ -24,6 +24,8 @@ pub enum Purpose {
     NewStudio,
     ExportHull,
     ExportTrack(super::track::ExportFormat),
+    /// A field of the New project window: a folder (`true`) or a file.
+    Footage(super::new_project::Slot, bool),
 }
 
 #[derive(Default)]
@@ -65,6 +67,8 @@ impl Dialogs {
                     .add_filter("PLY mesh", &["ply"])
                     .set_file_name("hull.ply")
                     .save_file(),
+                Purpose::Footage(_, true) => dialog.set_title("Choose a folder").pick_folder(),
+                Purpose::Footage(_, false) => dialog.set_title("Choose a file").pick_file(),
                 Purpose::ExportTrack(format) => dialog
                     .set_title("Export the tracked motion")
                     .add_filter(format.extension(), &[format.extension()])

@@ -4,7 +4,8 @@
 //! many) and keeps its pipeline, redoing only what an edit touches
 //! ([`FramePipeline::reconfigure`]), so a threshold change reaches the volume in milliseconds.
 
-use std::path::PathBuf;
+use std::hash::{Hash, Hasher};
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, Sender, TryRecvError, channel};
 use std::time::Instant;
@@ -12,8 +13,9 @@ use std::time::Instant;
 use image::RgbImage;
 
 use crate::engine::carve::{Blame, Hull};
+use crate::engine::frame_cache::FrameCache;
 use crate::engine::pipeline::{FrameMasks, FramePipeline};
-use crate::engine::project::{CameraImages, Project};
+use crate::engine::project::Project;
 
 /// What the UI asks for.
 pub struct Request {
@@ -105,13 +107,24 @@ impl FrameWorker {
 
 struct Cache {
     pipeline: Option<(PathBuf, FramePipeline)>,
-    images: Option<(usize, Vec<CameraImages>, Arc<Vec<RgbImage>>)>,
+    /// Decoded frames around the one shown (bounded: long sequences stream).
+    images: FrameCache,
+}
+
+/// What a frame's decoded images depend on: the project file and every camera's image files.
+fn images_key(path: &Path, project: &Project) -> u64 {
+    let mut hasher = std::collections::hash_map::DefaultHasher::new();
+    path.hash(&mut hasher);
+    for cam in &project.cameras {
+        (&cam.images, cam.image_size_px).hash(&mut hasher);
+    }
+    hasher.finish()
 }
 
 fn serve(inbox: &Receiver<Request>, outbox: &Sender<Answer>) {
     let mut cache = Cache {
         pipeline: None,
-        images: None,
+        images: FrameCache::default(),
     };
     while let Ok(mut request) = inbox.recv() {
         // Only the newest request matters.
@@ -147,7 +160,7 @@ fn process(cache: &mut Cache, request: Request) -> Result<FrameData, String> {
     if project.frame_count == 0 {
         return Err("the project has no frames; add each camera's frame images".into());
     }
-    let image_paths: Vec<CameraImages> = project.cameras.iter().map(|c| c.images.clone()).collect();
+    let key = images_key(&path, &project);
     let pipeline = match cache.pipeline.take() {
         Some((p, mut pipeline)) if p == path => match pipeline.reconfigure(project) {
             Ok(()) => pipeline,
@@ -156,14 +169,10 @@ fn process(cache: &mut Cache, request: Request) -> Result<FrameData, String> {
         _ => FramePipeline::new(project, &path).map_err(|e| e.to_string())?,
     };
     let pipeline = &cache.pipeline.insert((path, pipeline)).1;
-    let images = match &cache.images {
-        Some((f, paths, images)) if *f == frame && *paths == image_paths => images.clone(),
-        _ => {
-            let images = Arc::new(pipeline.load_frame(frame).map_err(|e| e.to_string())?);
-            cache.images = Some((frame, image_paths, images.clone()));
-            images
-        }
-    };
+    let images = cache
+        .images
+        .get_or_load(key, frame, || pipeline.load_frame(frame))
+        .map_err(|e| e.to_string())?;
     let t = Instant::now();
     let masks = pipeline.silhouettes(&images).map_err(|e| e.to_string())?;
     let silhouette_ms = t.elapsed().as_secs_f64() * 1e3;

@@ -17,6 +17,7 @@ pub mod document;
 pub mod files;
 pub mod frame_worker;
 pub mod jobs;
+pub mod new_project;
 mod overview;
 pub mod pose;
 pub mod silhouettes;
@@ -152,6 +153,8 @@ pub struct WorkbenchApp {
     pub recent: Recent,
     /// The "Open path" window's text, while it is open.
     open_path_text: Option<String>,
+    /// File > New project from footage.
+    pub new_project: new_project::NewProjectWindow,
     last_autosave: Instant,
     /// `--screenshots DIR`: visiting every panel to save a screenshot of each.
     tour: Option<tour::Tour>,
@@ -180,6 +183,7 @@ impl WorkbenchApp {
             dialogs: Dialogs::default(),
             recent,
             open_path_text: None,
+            new_project: new_project::NewProjectWindow::default(),
             last_autosave: Instant::now(),
             tour: None,
         }
@@ -364,6 +368,8 @@ impl WorkbenchApp {
                 self.studio_job = Some(demo::start(path.to_path_buf()));
             }
             Purpose::ExportHull => self.export_hull(path),
+            // The New project window runs its own dialogs.
+            Purpose::Footage(..) => {}
             Purpose::ExportTrack(format) => {
                 let (Some(doc), Some(run)) = (&self.doc, self.track.primary()) else {
                     return;
@@ -500,6 +506,9 @@ impl eframe::App for WorkbenchApp {
         }
         self.restore_offer_ui(&ctx);
         self.open_path_ui(&ctx);
+        if let new_project::Command::Open(path) = self.new_project.ui(&ctx) {
+            self.open_path(&path);
+        }
         self.central_ui(ui);
         if let Some(mut tour) = self.tour.take() {
             let done = tour.step(self, &ctx);

@@ -11,7 +11,7 @@ use super::frame_worker::FrameData;
 use super::views::{self, FrameTextures, MaskView, PART_COLOURS};
 use crate::engine::fit::{self, FitResult};
 use crate::engine::model::{ArmModel, MatchScorer, Part};
-use crate::engine::pose::{PARAM_COUNT, PARAM_NAMES, TorsoPlacement};
+use crate::engine::pose::PARAM_NAMES;
 use crate::engine::project::{InitialPose, Project};
 
 /// Width of the settings column, points.
@@ -102,24 +102,6 @@ pub fn current_match(project: &Project, data: Option<&FrameData>) -> Option<FitR
     })
 }
 
-/// A starting pose for a project that has none: arms hanging, torso at the grid's centre
-/// (in X and Y) at the height the default grid is built around (its origin 20 cm below the
-/// waist).
-pub fn rest_pose(project: &Project, frame: usize) -> InitialPose {
-    let g = &project.grid;
-    let centre = |a: usize| g.origin_cm[a] + 0.5 * g.dims[a] as f64 * g.voxel_cm;
-    let mut params_deg = [0.0; PARAM_COUNT];
-    project.model.clamp(&mut params_deg);
-    InitialPose {
-        frame,
-        placement: TorsoPlacement {
-            position_cm: [centre(0), centre(1), g.origin_cm[2] + 20.0],
-            yaw_deg: 0.0,
-        },
-        params_deg,
-    }
-}
-
 pub struct PosePanel {
     pub view: MaskView,
 }
@@ -146,7 +128,7 @@ impl PosePanel {
         let Some(pose) = doc.project.initial_pose else {
             ui.label("The project has no initial pose yet.");
             if ui.button("Start from the rest pose").clicked() {
-                return Command::SetPose(rest_pose(&doc.project, frame));
+                return Command::SetPose(doc.project.rest_pose(frame));
             }
             return Command::None;
         };

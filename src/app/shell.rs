@@ -81,6 +81,9 @@ impl WorkbenchApp {
                 .doc
                 .as_ref()
                 .and_then(|d| d.path.parent().map(std::path::Path::to_path_buf));
+            if ui.button("New project from footage...").clicked() {
+                self.new_project.open = true;
+            }
             if ui.button("New studio project...").clicked() {
                 self.dialogs.open(Purpose::NewStudio, start_dir.clone());
             }

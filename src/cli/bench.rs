@@ -12,6 +12,7 @@ use serde_json::json;
 use super::Outcome;
 use crate::engine::filter::PoseFilter;
 use crate::engine::fit;
+use crate::engine::frame_cache::FrameCache;
 use crate::engine::model::MatchScorer;
 use crate::engine::pipeline::FramePipeline;
 use crate::engine::project::Project;
@@ -27,6 +28,11 @@ pub struct Args {
     /// Frames to time (cycled through the sequence if it is shorter).
     #[arg(long, default_value_t = 50)]
     pub frames: usize,
+    /// Time opening the project instead, as the workbench does (load, tables, backgrounds, the
+    /// first frame carved), then scrubbing through `--frames` frames with the bounded frame
+    /// cache; reports the process's peak memory.
+    #[arg(long)]
+    pub open: bool,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -36,7 +42,66 @@ fn ms_since(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
+/// The process's peak resident memory in MiB (Linux; `None` elsewhere).
+fn peak_rss_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib / 1024.0)
+}
+
+fn run_open(args: &Args) -> anyhow::Result<Outcome> {
+    let started = Instant::now();
+    let project = Project::load(&args.project)?;
+    let pipeline = FramePipeline::new(project, &args.project)?;
+    let count = pipeline.frame_count();
+    anyhow::ensure!(count > 0, "the project has no frames to open");
+    let mut cache = FrameCache::default();
+    let images = cache.get_or_load(0, 0, || pipeline.load_frame(0))?;
+    pipeline.carve(&pipeline.silhouettes(&images)?)?;
+    let open_ms = ms_since(started);
+    let n = args.frames.max(1);
+    // Scrub forward through the sequence, spread over all of it, as dragging the timeline does.
+    let mut step = Vec::new();
+    for k in 0..n {
+        let index = k * count / n;
+        let t = Instant::now();
+        let images = cache.get_or_load(0, index, || pipeline.load_frame(index))?;
+        pipeline.carve(&pipeline.silhouettes(&images)?)?;
+        step.push(ms_since(t));
+    }
+    let step_ms = median(&mut step);
+    let peak = peak_rss_mib();
+    let cache_mib = cache.bytes() as f64 / f64::from(1u32 << 20);
+    let cameras = pipeline.project.cameras.len();
+    let size = pipeline.project.cameras.first().map_or([0, 0], |c| c.image_size_px);
+    let text = format!(
+        "{cameras} cameras of {}x{} px, {count} frames: opened with the first frame carved in {open_ms:.0} ms; \
+         {n} frames scrubbed, median {step_ms:.1} ms each; frame cache {cache_mib:.0} MiB; peak memory {} MiB\n",
+        size[0],
+        size[1],
+        peak.map_or_else(|| "?".into(), |p| format!("{p:.0}"))
+    );
+    Ok(Outcome {
+        json: json!({
+            "frames": count,
+            "cameras": cameras,
+            "image_size_px": size,
+            "open_ms": open_ms,
+            "scrub_frames": n,
+            "scrub_ms": step_ms,
+            "cache_mib": cache_mib,
+            "peak_rss_mib": peak,
+        }),
+        text,
+        exit_code: 0,
+    })
+}
+
 pub fn run(args: &Args) -> anyhow::Result<Outcome> {
+    if args.open {
+        return run_open(args);
+    }
     let project = Project::load(&args.project)?;
     let started = Instant::now();
     let pipeline = FramePipeline::new(project, &args.project)?;

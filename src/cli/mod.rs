@@ -11,6 +11,10 @@ pub mod bench;
 pub mod calibrate;
 pub mod carve;
 pub mod import;
+pub mod new;
+pub mod points;
+pub mod pose;
+pub mod set;
 pub mod studio;
 pub mod track;
 
@@ -45,6 +49,14 @@ pub enum Command {
     /// Render the synthetic studio: a 4-camera project with exact ground truth.
     Studio(studio::Args),
     Import(import::Args),
+    /// Make a project from folders of frames, videos or quad-split footage.
+    New(new::Args),
+    /// Import or export the clicked calibration points as CSV.
+    Points(points::Args),
+    /// Show or set the initial pose and the arm model.
+    Pose(pose::Args),
+    /// Set project settings by dotted key (grid, silhouette, carve, fit, filter...).
+    Set(set::Args),
 }
 
 /// An on/off switch for flags like `--occlusion on`.
@@ -69,6 +81,10 @@ pub fn run(command: Command) -> i32 {
         Command::Bench(args) => report(args.json, bench::run(&args)),
         Command::Track(args) => report(args.json, track::run(&args)),
         Command::Import(args) => report(args.json, import::run(&args)),
+        Command::New(args) => report(args.json, new::run(&args)),
+        Command::Points(args) => report(args.json, points::run(&args)),
+        Command::Pose(args) => report(args.json, pose::run(&args)),
+        Command::Set(args) => report(args.json, set::run(&args)),
     }
 }
 

@@ -106,6 +106,25 @@ pub enum CarveError {
         "camera '{camera}': the silhouette is empty (no foreground pixel); lower the threshold or check the images"
     )]
     EmptySilhouette { camera: String },
+    /// Every pixel is foreground: the silhouette says nothing about where the person is
+    /// (the background image is of another scene, or the threshold is too low). The carver
+    /// itself accepts such a mask (the camera then rejects nothing); the frame pipeline,
+    /// whose masks come from images, refuses it ([`check_informative`]).
+    #[error(
+        "camera '{camera}': every pixel of the silhouette is foreground, so it says nothing about where the person is; check the camera's background image or raise the threshold"
+    )]
+    FullSilhouette { camera: String },
+}
+
+/// Refuses a silhouette cut from an image that covers the whole image: background
+/// subtraction failed there, and carving with it would keep the camera's whole view.
+pub fn check_informative(camera: &str, mask: &Mask) -> Result<(), CarveError> {
+    if mask.count() == mask.width() * mask.height() && mask.count() > 0 {
+        return Err(CarveError::FullSilhouette {
+            camera: camera.to_string(),
+        });
+    }
+    Ok(())
 }
 
 /// The masks of one camera: what to carve with, and optionally where skin is.

@@ -17,6 +17,8 @@ pub mod carve;
 pub mod export;
 pub mod filter;
 pub mod fit;
+pub mod footage;
+pub mod frame_cache;
 pub mod fsutil;
 pub mod io;
 pub mod mask;

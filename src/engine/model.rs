@@ -38,6 +38,12 @@ pub enum ModelError {
     },
     #[error("cannot read the model file: {0}")]
     Io(String),
+    /// A model file that parses but does not hold a usable model.
+    #[error("model file {source_name}: {error}")]
+    InFile {
+        source_name: String,
+        error: Box<ModelError>,
+    },
     #[error("model: {what} is {value} cm; every length and radius must be a positive number")]
     BadSize { what: &'static str, value: f64 },
     #[error(
@@ -157,7 +163,10 @@ impl ArmModel {
             source_name: source_name.to_string(),
             message: e.to_string(),
         })?;
-        model.validate()?;
+        model.validate().map_err(|error| ModelError::InFile {
+            source_name: source_name.to_string(),
+            error: Box::new(error),
+        })?;
         Ok(model)
     }
 

@@ -10,9 +10,9 @@ use std::path::{Path, PathBuf};
 use image::RgbImage;
 use rayon::prelude::*;
 
-use super::carve::{ArmVolume, CameraMasks, CarveError, Carver, Hull};
+use super::carve::{ArmVolume, CameraMasks, CarveError, Carver, Hull, check_informative};
 use super::mask::Mask;
-use super::project::{Project, ProjectError, frame_path};
+use super::project::{CameraImages, Project, ProjectCamera, ProjectError};
 use super::silhouette::{SilhouetteCutter, SilhouetteError, median_background};
 
 /// Frames sampled for a median background when a camera has no background image.
@@ -49,6 +49,16 @@ pub enum PipelineError {
         "camera '{camera}' has no frame images in the project; add its \"images.frames\" pattern"
     )]
     NoFrames { camera: String },
+    #[error(
+        "image {path} is {got_w}x{got_h} px, too small for camera '{camera}''s region {region:?} ([x, y, w, h] px); use the footage the project was made from or fix \"region_px\""
+    )]
+    RegionOutside {
+        path: PathBuf,
+        camera: String,
+        region: [u32; 4],
+        got_w: u32,
+        got_h: u32,
+    },
     #[error("frame {index} is past the end of the sequence ({count} frames)")]
     FrameOutOfRange { index: usize, count: usize },
 }
@@ -84,11 +94,73 @@ pub struct FramePipeline {
 
 /// Loads an image as 8-bit RGB, checking its size against the camera's.
 pub fn load_rgb(path: &Path, camera: &str, size: [u32; 2]) -> Result<RgbImage, PipelineError> {
+    load_rgb_region(path, camera, size, None)
+}
+
+/// Which of a camera's images.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CameraImage {
+    Background,
+    Calibration,
+    /// The project's frame with this index (0-based, see [`CameraImages::frame_file`]).
+    Frame(usize),
+}
+
+/// The file of one of a camera's images (resolved against the project file's folder), or
+/// `None` when the project names none.
+pub fn camera_image_path(
+    project_path: &Path,
+    images: &CameraImages,
+    which: CameraImage,
+) -> Option<PathBuf> {
+    let stored = match which {
+        CameraImage::Background => images.background.clone()?,
+        CameraImage::Calibration => images.calibration.clone()?,
+        CameraImage::Frame(index) => PathBuf::from(images.frame_file(index)?),
+    };
+    Some(Project::resolve(project_path, &stored))
+}
+
+/// Loads one of a camera's images as 8-bit RGB, cut to the camera's region (quad-split
+/// footage) and checked against its size. `Ok(None)` when the project names no such image.
+pub fn load_camera_image(
+    project_path: &Path,
+    cam: &ProjectCamera,
+    which: CameraImage,
+) -> Result<Option<RgbImage>, PipelineError> {
+    let Some(path) = camera_image_path(project_path, &cam.images, which) else {
+        return Ok(None);
+    };
+    load_rgb_region(&path, &cam.name, cam.image_size_px, cam.images.region_px).map(Some)
+}
+
+/// Like [`load_rgb`], keeping only `region` (`[x, y, w, h]` px) of the file when given.
+pub fn load_rgb_region(
+    path: &Path,
+    camera: &str,
+    size: [u32; 2],
+    region: Option<[u32; 4]>,
+) -> Result<RgbImage, PipelineError> {
     let img = image::open(path).map_err(|e| PipelineError::Image {
         path: path.to_path_buf(),
         message: e.to_string(),
     })?;
-    let rgb = img.to_rgb8();
+    let mut rgb = img.to_rgb8();
+    if let Some([x, y, w, h]) = region {
+        let (full_w, full_h) = rgb.dimensions();
+        if u64::from(x) + u64::from(w) > u64::from(full_w)
+            || u64::from(y) + u64::from(h) > u64::from(full_h)
+        {
+            return Err(PipelineError::RegionOutside {
+                path: path.to_path_buf(),
+                camera: camera.to_string(),
+                region: [x, y, w, h],
+                got_w: full_w,
+                got_h: full_h,
+            });
+        }
+        rgb = image::imageops::crop_imm(&rgb, x, y, w, h).to_image();
+    }
     if rgb.dimensions() != (size[0], size[1]) {
         return Err(PipelineError::ImageSize {
             path: path.to_path_buf(),
@@ -159,11 +231,8 @@ impl FramePipeline {
     fn cutter(&self, c: usize) -> Result<SilhouetteCutter, PipelineError> {
         let cam = &self.project.cameras[c];
         let config = self.project.silhouette.with_overrides(&cam.silhouette);
-        let background = match &cam.images.background {
-            Some(rel) => {
-                let path = Project::resolve(&self.project_path, rel);
-                Some(load_rgb(&path, &cam.name, cam.image_size_px)?)
-            }
+        let background = match load_camera_image(&self.project_path, cam, CameraImage::Background)? {
+            Some(image) => Some(image),
             None if config.mode.needs_background()
                 || self.project.carve.volume == ArmVolume::OcclusionAware =>
             {
@@ -190,19 +259,17 @@ impl FramePipeline {
     /// Decodes camera `c`'s image of frame `index`.
     pub fn load_image(&self, c: usize, index: usize) -> Result<RgbImage, PipelineError> {
         let cam = &self.project.cameras[c];
-        let Some(pattern) = &cam.images.frames else {
-            return Err(PipelineError::NoFrames {
-                camera: cam.name.clone(),
-            });
-        };
         if index >= self.frame_count() {
             return Err(PipelineError::FrameOutOfRange {
                 index,
                 count: self.frame_count(),
             });
         }
-        let path = Project::resolve(&self.project_path, Path::new(&frame_path(pattern, index)));
-        load_rgb(&path, &cam.name, cam.image_size_px)
+        load_camera_image(&self.project_path, cam, CameraImage::Frame(index))?.ok_or_else(|| {
+            PipelineError::NoFrames {
+                camera: cam.name.clone(),
+            }
+        })
     }
 
     /// Decodes every camera's image of a frame (in parallel).
@@ -243,6 +310,9 @@ impl FramePipeline {
     }
 
     pub fn carve(&self, masks: &[FrameMasks]) -> Result<Hull, PipelineError> {
+        for (m, cam) in masks.iter().zip(&self.project.cameras) {
+            check_informative(&cam.name, &m.carve)?;
+        }
         Ok(self
             .carver
             .carve(&FrameMasks::views(masks), &self.project.carve)?)

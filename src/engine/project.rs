@@ -47,8 +47,18 @@ pub const PROJECT_VERSION: u32 = 1;
 pub enum ProjectError {
     #[error(transparent)]
     Io(#[from] FsError),
-    #[error("{path} is not a valid project file: {message}")]
+    #[error(
+        "{path} is not a valid project file: {message}; fix it there, or restore the previous save ({path}.bak)"
+    )]
     Parse { path: PathBuf, message: String },
+    #[error(
+        "{path}: \"version\" is {found}, which no voxarm writes; it must be a whole number from 1 to {supported}: fix the field"
+    )]
+    BadVersion {
+        path: PathBuf,
+        found: String,
+        supported: u32,
+    },
     #[error("{path} has no \"version\" field; is it a voxarm project file?")]
     MissingVersion { path: PathBuf },
     #[error(
@@ -67,6 +77,12 @@ pub enum ProjectError {
     NotCalibrated { camera: String },
     #[error(transparent)]
     Camera(#[from] CameraError),
+    #[error("{path}: {source}")]
+    CameraInFile {
+        path: PathBuf,
+        #[source]
+        source: CameraError,
+    },
     #[error(transparent)]
     Target(#[from] TargetError),
     #[error("{path}: {source}")]
@@ -77,6 +93,15 @@ pub enum ProjectError {
     },
     #[error("{path}: {message}")]
     Silhouette { path: PathBuf, message: String },
+    #[error(
+        "{path}: camera '{camera}' takes a {region:?} px region of its images but its size is {size:?} px; make \"image_size_px\" the region's width and height"
+    )]
+    Region {
+        path: PathBuf,
+        camera: String,
+        region: [u32; 2],
+        size: [u32; 2],
+    },
     #[error("{path}: {source}")]
     Model {
         path: PathBuf,
@@ -86,7 +111,7 @@ pub enum ProjectError {
 }
 
 /// Image files of one camera.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CameraImages {
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -96,6 +121,24 @@ pub struct CameraImages {
     /// Frame path pattern with a printf-style index, e.g. `images/front/frame_%06d.png`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub frames: Option<String>,
+    /// The number in the file name of the project's frame 0 (footage numbered from 1 has
+    /// `first_frame: 1`).
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub first_frame: usize,
+    /// The part of every image of this camera that is this camera's picture, `[x, y, w, h]`
+    /// px: one quadrant of quad-split footage (the switcher put 4 cameras into one frame).
+    /// `None`: the whole image. `w, h` equal `image_size_px`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub region_px: Option<[u32; 4]>,
+}
+
+impl CameraImages {
+    /// The stored path of the project's frame `index` (before resolving against the project
+    /// folder), or `None` when the camera has no frames.
+    pub fn frame_file(&self, index: usize) -> Option<String> {
+        let pattern = self.frames.as_ref()?;
+        Some(frame_path(pattern, self.first_frame + index))
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -224,10 +267,11 @@ impl Project {
                 path: path.to_path_buf(),
             });
         };
-        let Some(version) = version.as_u64() else {
-            return Err(ProjectError::Parse {
+        let Some(version) = version.as_u64().filter(|&v| v >= 1) else {
+            return Err(ProjectError::BadVersion {
                 path: path.to_path_buf(),
-                message: format!("\"version\" must be a whole number, found {version}"),
+                found: version.to_string(),
+                supported: PROJECT_VERSION,
             });
         };
         if version > u64::from(PROJECT_VERSION) {
@@ -283,8 +327,35 @@ impl Project {
                     name: cam.name.clone(),
                 });
             }
+            let [w, h] = cam.image_size_px;
+            if w == 0 || h == 0 {
+                return Err(ProjectError::CameraInFile {
+                    path: path.to_path_buf(),
+                    source: CameraError::EmptyImage {
+                        name: cam.name.clone(),
+                        width: w,
+                        height: h,
+                    },
+                });
+            }
             if cam.image_from_world.is_some() {
-                cam.camera()?;
+                cam.camera().map_err(|e| match e {
+                    ProjectError::Camera(source) => ProjectError::CameraInFile {
+                        path: path.to_path_buf(),
+                        source,
+                    },
+                    other => other,
+                })?;
+            }
+            if let Some([_, _, w, h]) = cam.images.region_px
+                && [w, h] != cam.image_size_px
+            {
+                return Err(ProjectError::Region {
+                    path: path.to_path_buf(),
+                    camera: cam.name.clone(),
+                    region: [w, h],
+                    size: cam.image_size_px,
+                });
             }
             self.silhouette
                 .with_overrides(&cam.silhouette)
@@ -349,11 +420,32 @@ impl Project {
         self.cameras.iter().find(|c| c.name == name)
     }
 
+    /// A starting pose for a project that has none: arms hanging, torso at the grid's centre
+    /// (in X and Y) at the height the default grid is built around (its origin 20 cm below
+    /// the waist), every joint at 0 deg or the nearest limit.
+    pub fn rest_pose(&self, frame: usize) -> InitialPose {
+        let g = &self.grid;
+        let centre = |a: usize| g.origin_cm[a] + 0.5 * g.dims[a] as f64 * g.voxel_cm;
+        let mut params_deg = [0.0; PARAM_COUNT];
+        self.model.clamp(&mut params_deg);
+        InitialPose {
+            frame,
+            placement: TorsoPlacement {
+                position_cm: [centre(0), centre(1), g.origin_cm[2] + 20.0],
+                yaw_deg: 0.0,
+            },
+            params_deg,
+        }
+    }
+
     /// Every camera, calibrated; an error names the first that is not.
     pub fn solved_cameras(&self) -> Result<Vec<Camera>, ProjectError> {
         self.cameras.iter().map(ProjectCamera::camera).collect()
     }
 }
+
+/// Longest file name common file systems accept (ext4, NTFS, APFS: 255 bytes).
+const MAX_FRAME_NAME_BYTES: usize = 255;
 
 /// Expands a printf-style frame pattern (`%d`, `%06d`) with an index.
 pub fn frame_path(pattern: &str, index: usize) -> String {
@@ -364,7 +456,14 @@ pub fn frame_path(pattern: &str, index: usize) -> String {
     let Some(d) = rest.find('d') else {
         return pattern.to_string();
     };
-    let width: usize = rest[..d].trim_start_matches('0').parse().unwrap_or(0);
+    // No file system takes a name over 255 bytes, so wider padding can only make a name
+    // that fails to open (with an error naming it); the cap keeps `%99999999999d` from
+    // asking for gigabytes of zeros.
+    let width: usize = rest[..d]
+        .trim_start_matches('0')
+        .parse()
+        .unwrap_or(0)
+        .min(MAX_FRAME_NAME_BYTES);
     format!(
         "{}{:0width$}{}",
         &pattern[..start],

@@ -25,12 +25,21 @@ pub enum TargetError {
     Parse { path: String, message: String },
     #[error("target '{target}': point name '{point}' appears twice; give every point its own name")]
     DuplicatePoint { target: String, point: String },
-    #[error("target '{target}': point '{point}' has a NaN or infinite coordinate")]
+    #[error(
+        "target '{target}': point '{point}' has a NaN or infinite coordinate; give finite centimetres"
+    )]
     NonFinite { target: String, point: String },
     #[error("target '{target}': edge names unknown point '{point}'")]
     UnknownEdgePoint { target: String, point: String },
     #[error("target '{target}' has {got} points; a DLT calibration needs at least 6")]
     TooFewPoints { target: String, got: usize },
+    /// A target file that parses but does not hold a usable target.
+    #[error("target file {path}: {source}")]
+    InFile {
+        path: String,
+        #[source]
+        source: Box<TargetError>,
+    },
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -79,7 +88,14 @@ pub struct Target {
 impl Target {
     pub fn load(path: &Path) -> Result<Self, TargetError> {
         let text = fsutil::read_to_string(path)?;
-        Self::from_json(&text, &path.display().to_string())
+        let name = path.display().to_string();
+        Self::from_json(&text, &name).map_err(|e| match e {
+            TargetError::Io(_) | TargetError::Parse { .. } | TargetError::InFile { .. } => e,
+            other => TargetError::InFile {
+                path: name,
+                source: Box::new(other),
+            },
+        })
     }
 
     /// The built-in 50 cm cube.

@@ -67,7 +67,7 @@ fn snapshot_of(panel: Panel) {
         );
     }
     harness.run();
-    let options = SnapshotOptions::new().failed_pixel_count_threshold(TIMING_TEXT_SLACK_PX);
+    let options = SnapshotOptions::new().max_failed_pixels(TIMING_TEXT_SLACK_PX);
     harness.snapshot_options(format!("panel_{}", panel.name().to_lowercase()), &options);
 }
 

@@ -1,8 +1,11 @@
 //! voxarm's integration tests, one binary with a module per topic (keeps link time down).
 
+mod bad_inputs;
 mod calib;
 mod carve;
 mod fit;
+mod footage;
 mod middlebury;
+mod save;
 mod studio;
 mod track;

@@ -90,7 +90,8 @@ pub fn parse_par(text: &str, path: &Path) -> Result<Vec<ParCamera>, ImportError>
             found: count_tokens.join(" "),
         });
     };
-    let mut cameras = Vec::with_capacity(declared);
+    // The count comes from the file: reserve for the lines that are there, not for it.
+    let mut cameras = Vec::new();
     for (line, t) in lines {
         if t.len() != VALUES_PER_CAMERA {
             return Err(ImportError::ValueCount {
@@ -121,6 +122,28 @@ pub fn parse_par(text: &str, path: &Path) -> Result<Vec<ParCamera>, ImportError>
         });
     }
     Ok(cameras)
+}
+
+/// Writes cameras as a `*_par.txt` ([`parse_par`] reads it back exactly: every number is
+/// written with as many digits as it needs). The translation is written as stored: metres
+/// for real Middlebury data, whatever unit the caller converted to otherwise.
+pub fn write_par(cameras: &[ParCamera]) -> String {
+    let mut out = format!("{}\n", cameras.len());
+    for cam in cameras {
+        let k = &cam.k;
+        let r = &cam.camera_from_world_rotation;
+        let values = (0..9)
+            .map(|i| k[(i / 3, i % 3)])
+            .chain((0..9).map(|i| r[(i / 3, i % 3)]))
+            .chain(cam.camera_from_world_translation_m.iter().copied());
+        out.push_str(&cam.image);
+        for v in values {
+            out.push(' ');
+            out.push_str(&v.to_string());
+        }
+        out.push('\n');
+    }
+    out
 }
 
 /// Files of `dir` whose name ends with `suffix`, sorted.

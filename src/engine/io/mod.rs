@@ -6,13 +6,19 @@
 //!   metres), plus that data set's silhouette recipe.
 //! - [`pmatrix`]: one plain text 3x4 matrix per camera (12 numbers, whitespace or comma
 //!   separated, `#` comments), world in a unit the caller names.
+//! - [`opencv`] (cv::FileStorage YAML and JSON) and [`anipose`] (the Anipose / Pose2Sim
+//!   TOML): K, distortion, R, t per camera; [`foreign`] holds their common camera and its
+//!   conversions.
+//! - [`calib_format`]: import into an existing project (cameras matched by name) and export,
+//!   in any of the formats above.
 //!
 //! Conventions: voxarm's world is in centimetres, so a matrix whose world is in another unit
 //! is rescaled on the world side, `P_cm = P_unit * diag(s, s, s, 1)` with `s` = units per cm
 //! (0.01 for metres). Pixels keep their meaning: origin at the top-left corner, x right,
-//! y down, which is also the Middlebury convention. (Whether a foreign calibration puts the
-//! centre of the first pixel at 0 or at 0.5 shifts points by half a pixel; the importers keep
-//! the numbers as given.) A stored image path is relative to the project file's folder when
+//! y down, so the centre of the first pixel is (0.5, 0.5); Middlebury files and plain matrices
+//! are read and written with the numbers as given. OpenCV and the tools built on it put the
+//! centre of the first pixel at (0, 0): [`opencv`] and [`anipose`] shift the principal point
+//! by half a pixel each way ([`foreign::PixelOrigin`]). A stored image path is relative to the project file's folder when
 //! the image lies inside it, absolute otherwise; it is used as a frame "pattern" without
 //! `%d`, which [`crate::engine::project::frame_path`] returns unchanged. The project's voxel
 //! grid is set to the box most cameras see ([`grid::suggested_grid`]).
@@ -25,9 +31,14 @@ use super::camera::{Camera, CameraError, matrix_to_rows};
 use super::fsutil::FsError;
 use super::project::{CameraImages, Project, ProjectCamera};
 
+pub mod anipose;
+pub mod calib_format;
+pub mod foreign;
 pub mod grid;
 pub mod middlebury;
+pub mod opencv;
 pub mod pmatrix;
+pub mod points;
 
 /// Errors of the importers. Line numbers are 1-based.
 #[derive(Debug, thiserror::Error)]
@@ -57,7 +68,9 @@ pub enum ImportError {
         token: String,
     },
     /// The first line of a `*_par.txt` must be the number of images.
-    #[error("{path}:{line}: expected the number of images alone on the line, found '{found}'")]
+    #[error(
+        "{path}:{line}: expected the number of images alone on the line, found '{found}'; the first line of a Middlebury *_par.txt is the image count"
+    )]
     BadCountLine {
         path: PathBuf,
         line: usize,
@@ -121,6 +134,82 @@ pub enum ImportError {
     SeveralParFiles { dir: PathBuf, found: String },
     #[error("cannot list {dir}: {io}; check the path")]
     ListDir { dir: PathBuf, io: std::io::Error },
+    /// The file is not valid YAML, JSON or TOML, or not the subset voxarm reads.
+    #[error("{path}{at}: {message}")]
+    Syntax {
+        path: PathBuf,
+        at: At,
+        /// What is wrong and what to write instead.
+        message: String,
+    },
+    #[error("{path}{at}: camera '{camera}' has no {field}; add it")]
+    MissingField {
+        path: PathBuf,
+        at: At,
+        camera: String,
+        /// The field and the names it may have, e.g. "camera_matrix (or K)".
+        field: String,
+    },
+    #[error("{path}{at}: camera '{camera}', {field}: {problem}")]
+    BadField {
+        path: PathBuf,
+        at: At,
+        camera: String,
+        field: String,
+        /// What is wrong and what to do, e.g. "needs 9 numbers (3x3), found 6; ...".
+        problem: String,
+    },
+    #[error(
+        "{path}{at}: camera '{camera}': the distortion terms {terms} move pixels by up to {shift_px:.2} px, and voxarm models only the radial k1, k2; recalibrate without them (OpenCV: CALIB_ZERO_TANGENT_DIST | CALIB_FIX_K3) or pass --lossy to drop them"
+    )]
+    UnmodelledDistortion {
+        path: PathBuf,
+        at: At,
+        camera: String,
+        terms: String,
+        shift_px: f64,
+    },
+    #[error(
+        "{path}{at}: camera '{camera}' is {file_px:?} px in the file but {project_px:?} px in the project; import the calibration made for these images"
+    )]
+    ImageSizeMismatch {
+        path: PathBuf,
+        at: At,
+        camera: String,
+        file_px: [u32; 2],
+        project_px: [u32; 2],
+    },
+    #[error(
+        "{path}: no camera in the file matches one of the project (file: {in_file}; project: {in_project}); rename the cameras in one of them"
+    )]
+    NoMatchingCamera {
+        path: PathBuf,
+        in_file: String,
+        in_project: String,
+    },
+    #[error("{path}: no camera found; {hint}")]
+    NoCamerasIn { path: PathBuf, hint: &'static str },
+    /// The camera's numbers passed their checks but make no usable projection.
+    #[error("{path}{at}: {source}")]
+    Unusable {
+        path: PathBuf,
+        at: At,
+        source: CameraError,
+    },
+}
+
+/// Where a value sits in a file, for messages: `:LINE` after the path, or nothing when the
+/// format's parser keeps no positions (JSON; the messages then name the camera and field).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct At(pub Option<usize>);
+
+impl std::fmt::Display for At {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.0 {
+            Some(line) => write!(f, ":{line}"),
+            None => Ok(()),
+        }
+    }
 }
 
 /// The length unit of a foreign calibration's world.

@@ -57,6 +57,21 @@ pub fn parse_matrix(text: &str, path: &Path) -> Result<(Matrix3x4<f64>, usize), 
     Ok((Matrix3x4::from_row_slice(&values), found[0].0))
 }
 
+/// Writes a matrix as three rows of four numbers after a `#` comment naming the conventions
+/// ([`parse_matrix`] reads it back exactly).
+pub fn write_matrix(image_from_world: &Matrix3x4<f64>, unit: WorldUnit) -> String {
+    let mut out = format!(
+        "# 3x4 projection matrix: pixel ~ P [X Y Z 1], world in {}, pixel origin at the image's top-left corner\n",
+        unit.symbol()
+    );
+    for r in 0..3 {
+        let row: Vec<String> = (0..4).map(|c| image_from_world[(r, c)].to_string()).collect();
+        out.push_str(&row.join(" "));
+        out.push('\n');
+    }
+    out
+}
+
 /// Imports the cameras as a project to be saved at `project_path`. `size_px` is used for a
 /// camera without an image, and must agree with the image of one that has it.
 pub fn import(

@@ -94,6 +94,7 @@ pub fn project(
                 background: Some(image_rel(cam, "background")),
                 calibration: Some(image_rel(cam, "calibration")),
                 frames: Some(frame_pattern(cam)),
+                ..CameraImages::default()
             },
             silhouette: Default::default(),
         })
