@@ -330,10 +330,12 @@ impl WorkbenchApp {
                             command = self.track.side_ui(ui, doc);
                         });
                     });
+                // At least the share the plots need; the panel is sized on the first frame,
+                // before tracking ran, so a default alone would shrink it to the hint text.
                 let plots_height = ui.available_height() * 0.55;
                 egui::Panel::top("track_plots")
                     .default_size(plots_height)
-                    .min_size(plots_height.min(2.0 * track::PLOT_HEIGHT))
+                    .min_size(plots_height)
                     .resizable(true)
                     .show(ui, |ui| {
                         egui::ScrollArea::vertical().show(ui, |ui| {
