@@ -163,6 +163,16 @@ impl NewProjectWindow {
         })
     }
 
+    /// How the preview of `source` stands: "loading", "ready", "video" or the error.
+    pub fn preview_state(&self, source: &str) -> Option<String> {
+        Some(match self.previews.get(source.trim())? {
+            Preview::Loading(_) => "loading".into(),
+            Preview::Ready(_) => "ready".into(),
+            Preview::Video => "video".into(),
+            Preview::Failed(e) => e.clone(),
+        })
+    }
+
     /// Starts making the project on a worker thread.
     pub fn create(&mut self) {
         self.error = None;
@@ -294,7 +304,11 @@ impl NewProjectWindow {
             ui.horizontal(|ui| {
                 ui.vertical(|ui| {
                     ui.horizontal(|ui| {
-                        ui.add(egui::TextEdit::singleline(&mut self.rows[i].name).desired_width(70.0));
+                        ui.add(
+                            egui::TextEdit::singleline(&mut self.rows[i].name)
+                                .hint_text("camera name")
+                                .desired_width(70.0),
+                        );
                         self.path_ui(ui, Slot::Source(i), "frames folder or video", true, true);
                     });
                     ui.horizontal(|ui| {

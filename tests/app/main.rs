@@ -4,6 +4,7 @@
 
 mod calibrate;
 mod common;
+mod new_project;
 mod pose;
 mod shell;
 mod silhouettes;
