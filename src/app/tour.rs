@@ -123,5 +123,8 @@ fn save_png(image: &egui::ColorImage, path: &std::path::Path) -> Result<(), Stri
     let mut png = Vec::new();
     rgba.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
         .map_err(|e| e.to_string())?;
-    crate::engine::fsutil::write_atomic(path, &png).map_err(|e| e.to_string())
+    crate::engine::fsutil::write_atomic(path, &png).map_err(|e| e.to_string())?;
+    // Screenshots are regenerated at will: no backup of the previous one is wanted.
+    let _ = std::fs::remove_file(crate::engine::fsutil::backup_path(path));
+    Ok(())
 }

@@ -17,7 +17,9 @@
 //!     "correspondences": [{"point": "corner_000", "pixel_px": [312.4, 288.9]}],
 //!     "images": {"background": "images/front/background.png",
 //!                "calibration": "images/front/calibration.png",
-//!                "frames": "images/front/frame_%06d.png"}
+//!                "frames": "images/front/frame_%06d.png",
+//!                "first_frame": 0,                     // optional: number of frame 0
+//!                "region_px": [0, 0, 640, 480]}        // optional: a quadrant of quad footage
 //!   }]
 //! }
 //! ```
