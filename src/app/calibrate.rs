@@ -16,8 +16,8 @@ use glam::{DVec2, DVec3};
 
 use super::document::Document as LoadedProject;
 use crate::engine::calib::{CalibConfig, CalibReport, Correspondence, Method};
-use crate::engine::project::ProjectCamera;
 use crate::engine::pipeline::{CameraImage, PipelineError, camera_image_path, load_camera_image};
+use crate::engine::project::ProjectCamera;
 
 /// Residual vectors are a pixel or two long: drawn this many times longer to be seen.
 const RESIDUAL_SCALE: f64 = 10.0;
@@ -458,7 +458,11 @@ impl CalibratePanel {
     }
 }
 
-fn load_image(ctx: &egui::Context, project_path: &std::path::Path, cam: &ProjectCamera) -> ImageSlot {
+fn load_image(
+    ctx: &egui::Context,
+    project_path: &std::path::Path,
+    cam: &ProjectCamera,
+) -> ImageSlot {
     match load_camera_image(project_path, cam, CameraImage::Calibration) {
         Ok(Some(rgb)) => {
             let rgba = image::DynamicImage::ImageRgb8(rgb).to_rgba8();

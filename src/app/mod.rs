@@ -506,8 +506,11 @@ impl eframe::App for WorkbenchApp {
         }
         self.restore_offer_ui(&ctx);
         self.open_path_ui(&ctx);
-        if let new_project::Command::Open(path) = self.new_project.ui(&ctx) {
+        if let new_project::Command::Open(path, notes) = self.new_project.ui(&ctx) {
             self.open_path(&path);
+            if self.doc.is_some() && !notes.is_empty() {
+                self.set_status(Level::Warning, format!("new project: {}", notes.join("; ")));
+            }
         }
         self.central_ui(ui);
         if let Some(mut tour) = self.tour.take() {

@@ -27,6 +27,7 @@ pub enum Slot {
     QuadBackground,
     QuadCalibration,
     Out,
+    Target,
 }
 
 #[derive(Clone, Debug, Default)]
@@ -48,8 +49,9 @@ enum Preview {
 #[must_use]
 pub enum Command {
     None,
-    /// The project was made and saved here: open it.
-    Open(PathBuf),
+    /// The project was made and saved here: open it, and tell the user the notes (frames left
+    /// out, median backgrounds).
+    Open(PathBuf, Vec<String>),
 }
 
 pub struct NewProjectWindow {
@@ -65,7 +67,9 @@ pub struct NewProjectWindow {
     pub out: String,
     pub replace: bool,
     pub fps: String,
-    pub job: Option<Job<PathBuf>>,
+    /// Calibration target file; empty: the built-in 50 cm cube.
+    pub target: String,
+    pub job: Option<Job<(PathBuf, Vec<String>)>>,
     pub error: Option<String>,
     dialogs: Dialogs,
     previews: HashMap<String, Preview>,
@@ -93,6 +97,7 @@ impl Default for NewProjectWindow {
             out: String::new(),
             replace: false,
             fps: String::new(),
+            target: String::new(),
             job: None,
             error: None,
             dialogs: Dialogs::default(),
@@ -158,7 +163,7 @@ impl NewProjectWindow {
             name: None,
             cameras,
             quad,
-            target: None,
+            target: optional(&self.target),
             fps,
         })
     }
@@ -201,7 +206,7 @@ impl NewProjectWindow {
                 .project
                 .save(&spec.project_path)
                 .map_err(|e| e.to_string())?;
-            Ok(spec.project_path.clone())
+            Ok((spec.project_path.clone(), report.notes))
         }));
     }
 
@@ -215,9 +220,9 @@ impl NewProjectWindow {
         {
             self.job = None;
             match result {
-                Ok(path) => {
+                Ok((path, notes)) => {
                     self.open = false;
-                    command = Command::Open(path);
+                    command = Command::Open(path, notes);
                 }
                 Err(e) => self.error = Some(e),
             }
@@ -241,6 +246,7 @@ impl NewProjectWindow {
             Slot::QuadBackground => &mut self.quad_background,
             Slot::QuadCalibration => &mut self.quad_calibration,
             Slot::Out => &mut self.out,
+            Slot::Target => &mut self.target,
         }
     }
 
@@ -274,8 +280,24 @@ impl NewProjectWindow {
         ui.separator();
         ui.horizontal(|ui| {
             ui.label("Project");
-            self.path_ui(ui, Slot::Out, "folder for project.json, or a .json file", true, false);
+            self.path_ui(
+                ui,
+                Slot::Out,
+                "folder for project.json, or a .json file",
+                true,
+                false,
+            );
             ui.checkbox(&mut self.replace, "Replace");
+        });
+        ui.horizontal(|ui| {
+            ui.label("Calibration target");
+            self.path_ui(
+                ui,
+                Slot::Target,
+                "target .json (empty: the 50 cm cube)",
+                false,
+                true,
+            );
         });
         ui.horizontal(|ui| {
             ui.label("Frames per second");
@@ -313,11 +335,23 @@ impl NewProjectWindow {
                     });
                     ui.horizontal(|ui| {
                         ui.add_space(78.0);
-                        self.path_ui(ui, Slot::Background(i), "background image (optional)", false, true);
+                        self.path_ui(
+                            ui,
+                            Slot::Background(i),
+                            "background image (optional)",
+                            false,
+                            true,
+                        );
                     });
                     ui.horizontal(|ui| {
                         ui.add_space(78.0);
-                        self.path_ui(ui, Slot::Calibration(i), "calibration image (optional)", false, true);
+                        self.path_ui(
+                            ui,
+                            Slot::Calibration(i),
+                            "calibration image (optional)",
+                            false,
+                            true,
+                        );
                     });
                 });
                 let (name, source) = (self.rows[i].name.clone(), self.rows[i].source.clone());
@@ -337,7 +371,13 @@ impl NewProjectWindow {
     fn quad_ui(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
             ui.label("Source");
-            self.path_ui(ui, Slot::QuadSource, "folder of quad frames, or a video", true, true);
+            self.path_ui(
+                ui,
+                Slot::QuadSource,
+                "folder of quad frames, or a video",
+                true,
+                true,
+            );
         });
         egui::Grid::new("quad_names").show(ui, |ui| {
             for (q, label) in ["top-left", "top-right", "bottom-left", "bottom-right"]
@@ -357,15 +397,31 @@ impl NewProjectWindow {
         });
         ui.horizontal(|ui| {
             ui.label("Border to cut from each quadrant");
-            ui.add(egui::DragValue::new(&mut self.quad_border_px).range(0..=200).suffix(" px"));
+            ui.add(
+                egui::DragValue::new(&mut self.quad_border_px)
+                    .range(0..=200)
+                    .suffix(" px"),
+            );
         });
         ui.horizontal(|ui| {
             ui.label("Background");
-            self.path_ui(ui, Slot::QuadBackground, "quad image of the empty scene (optional)", false, true);
+            self.path_ui(
+                ui,
+                Slot::QuadBackground,
+                "quad image of the empty scene (optional)",
+                false,
+                true,
+            );
         });
         ui.horizontal(|ui| {
             ui.label("Calibration");
-            self.path_ui(ui, Slot::QuadCalibration, "quad image of the cube (optional)", false, true);
+            self.path_ui(
+                ui,
+                Slot::QuadCalibration,
+                "quad image of the cube (optional)",
+                false,
+                true,
+            );
         });
         let source = self.quad_source.clone();
         self.preview_ui(ui, "quad", &source);
@@ -427,7 +483,12 @@ fn load_preview(camera: &str, path: &Path) -> Result<Option<egui::ColorImage>, S
         return Ok(None);
     };
     let image = image::open(&file).map_err(|e| format!("cannot read {}: {e}", file.display()))?;
-    let thumb = image.thumbnail(2 * PREVIEW_WIDTH as u32, 2 * PREVIEW_WIDTH as u32).to_rgba8();
+    let thumb = image
+        .thumbnail(2 * PREVIEW_WIDTH as u32, 2 * PREVIEW_WIDTH as u32)
+        .to_rgba8();
     let size = [thumb.width() as usize, thumb.height() as usize];
-    Ok(Some(egui::ColorImage::from_rgba_unmultiplied(size, thumb.as_raw())))
+    Ok(Some(egui::ColorImage::from_rgba_unmultiplied(
+        size,
+        thumb.as_raw(),
+    )))
 }

@@ -256,13 +256,24 @@ impl PosePanel {
 fn model_ui(ui: &mut egui::Ui, model: &mut ArmModel) {
     egui::CollapsingHeader::new("Arm model (cm)").show(ui, |ui| {
         let sk = &mut model.skeleton;
-        let field = |ui: &mut egui::Ui, name: &str, v: &mut f64, range: std::ops::RangeInclusive<f64>| {
-            ui.add(egui::Slider::new(v, range).text(name));
-        };
+        let field =
+            |ui: &mut egui::Ui, name: &str, v: &mut f64, range: std::ops::RangeInclusive<f64>| {
+                ui.add(egui::Slider::new(v, range).text(name));
+            };
         field(ui, "upper arm length", &mut sk.upper_arm_cm, 10.0..=50.0);
         field(ui, "forearm length", &mut sk.forearm_cm, 10.0..=45.0);
-        field(ui, "shoulder height", &mut sk.left_shoulder_in_torso_cm[2], 20.0..=80.0);
-        field(ui, "half shoulder width", &mut sk.left_shoulder_in_torso_cm[1], 5.0..=35.0);
+        field(
+            ui,
+            "shoulder height",
+            &mut sk.left_shoulder_in_torso_cm[2],
+            20.0..=80.0,
+        );
+        field(
+            ui,
+            "half shoulder width",
+            &mut sk.left_shoulder_in_torso_cm[1],
+            5.0..=35.0,
+        );
         for (name, radii) in [
             ("upper arm", &mut model.upper_arm_radii_cm),
             ("forearm", &mut model.forearm_radii_cm),

@@ -229,7 +229,11 @@ impl TrackPanel {
                         command = Command::Export(format);
                     }
                 }
-                if ui.button("Hull PLY").on_hover_text("The current frame's carved volume").clicked() {
+                if ui
+                    .button("Hull PLY")
+                    .on_hover_text("The current frame's carved volume")
+                    .clicked()
+                {
                     command = Command::ExportHull;
                 }
             });

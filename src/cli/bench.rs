@@ -74,7 +74,11 @@ fn run_open(args: &Args) -> anyhow::Result<Outcome> {
     let peak = peak_rss_mib();
     let cache_mib = cache.bytes() as f64 / f64::from(1u32 << 20);
     let cameras = pipeline.project.cameras.len();
-    let size = pipeline.project.cameras.first().map_or([0, 0], |c| c.image_size_px);
+    let size = pipeline
+        .project
+        .cameras
+        .first()
+        .map_or([0, 0], |c| c.image_size_px);
     let text = format!(
         "{cameras} cameras of {}x{} px, {count} frames: opened with the first frame carved in {open_ms:.0} ms; \
          {n} frames scrubbed, median {step_ms:.1} ms each; frame cache {cache_mib:.0} MiB; peak memory {} MiB\n",

@@ -125,7 +125,9 @@ pub fn spec(args: &Args) -> anyhow::Result<NewProject> {
     let (calibrations, quad_calibration) = stills(&args.calibrations, "calibration", quad_mode)?;
     for (name, _) in backgrounds.iter().chain(&calibrations) {
         if !args.cameras.iter().any(|(c, _)| c == name) {
-            anyhow::bail!("--background/--calibration name camera '{name}', which no --camera gives");
+            anyhow::bail!(
+                "--background/--calibration name camera '{name}', which no --camera gives"
+            );
         }
     }
     let find = |list: &[(String, PathBuf)], name: &str| {

@@ -121,7 +121,11 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         || args.frame.is_some();
     if edits {
         let pose = edited_pose(args, &project)?;
-        if !pose.params_deg.iter().chain(&pose.placement.position_cm).all(|v| v.is_finite())
+        if !pose
+            .params_deg
+            .iter()
+            .chain(&pose.placement.position_cm)
+            .all(|v| v.is_finite())
             || !pose.placement.yaw_deg.is_finite()
         {
             anyhow::bail!("the pose has a number that is not finite; give plain numbers");
@@ -165,7 +169,9 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
                 let _ = writeln!(text, "  {name} = {v:.2} deg");
             }
         }
-        None => text.push_str("no initial pose yet: set one with --set/--from or in the workbench's Pose panel\n"),
+        None => text.push_str(
+            "no initial pose yet: set one with --set/--from or in the workbench's Pose panel\n",
+        ),
     }
     if changed {
         let _ = writeln!(text, "saved {}", args.project.display());
@@ -188,7 +194,11 @@ mod tests {
     #[test]
     fn parameter_settings_and_positions_parse() {
         assert_eq!(parse_set("left_elbow_flexion=45").unwrap(), (3, 45.0));
-        assert!(parse_set("left_knee=4").unwrap_err().contains("right_elbow_flexion"));
+        assert!(
+            parse_set("left_knee=4")
+                .unwrap_err()
+                .contains("right_elbow_flexion")
+        );
         assert!(parse_set("left_elbow_flexion=inf").is_err());
         assert_eq!(parse_position("1,-2,3.5").unwrap(), [1.0, -2.0, 3.5]);
         assert!(parse_position("1,2").is_err());

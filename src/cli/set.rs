@@ -120,10 +120,17 @@ mod tests {
         assert_eq!(v["grid"]["dims"], json!([1, 2, 9]));
         assert_eq!(v["cameras"][0]["silhouette"]["threshold"], json!(40));
         assert_eq!(v["carve"]["volume"], json!("silhouette"));
-        assert!(set_value(&mut v, "cameras.back.x", json!(1)).unwrap_err().contains("no item 'back'"));
+        assert!(
+            set_value(&mut v, "cameras.back.x", json!(1))
+                .unwrap_err()
+                .contains("no item 'back'")
+        );
         assert!(set_value(&mut v, "grid.dims.0.x", json!(1)).is_err());
         assert_eq!(parse_assignment("a.b=[1,2]").unwrap().1, json!([1, 2]));
-        assert_eq!(parse_assignment("a=silhouette").unwrap().1, json!("silhouette"));
+        assert_eq!(
+            parse_assignment("a=silhouette").unwrap().1,
+            json!("silhouette")
+        );
         assert!(parse_assignment("novalue").is_err());
     }
 }

@@ -115,9 +115,13 @@ mod tests {
         }
         assert_eq!((cache.len(), cache.bytes(), loads), (3, 900, 5));
         // Frame 2 is held: no load, and it becomes the most recent.
-        let again = cache.get_or_load(1, 2, || -> Result<_, ()> { panic!("reloaded") }).unwrap();
+        let again = cache
+            .get_or_load(1, 2, || -> Result<_, ()> { panic!("reloaded") })
+            .unwrap();
         assert_eq!(again[0].get_pixel(0, 0).0, [2; 3]);
-        cache.get_or_load(1, 7, || -> Result<_, ()> { Ok(frame(7)) }).unwrap();
+        cache
+            .get_or_load(1, 7, || -> Result<_, ()> { Ok(frame(7)) })
+            .unwrap();
         // Frame 3 was the least recently used, so it went.
         let mut reloaded = false;
         cache
@@ -128,7 +132,9 @@ mod tests {
             .unwrap();
         assert!(reloaded);
         // Another key is another set of files.
-        let other = cache.get_or_load(2, 2, || -> Result<_, ()> { Ok(frame(99)) }).unwrap();
+        let other = cache
+            .get_or_load(2, 2, || -> Result<_, ()> { Ok(frame(99)) })
+            .unwrap();
         assert_eq!(other[0].get_pixel(0, 0).0, [99; 3]);
         assert!(cache.bytes() <= 1000);
     }

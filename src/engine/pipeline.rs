@@ -231,7 +231,8 @@ impl FramePipeline {
     fn cutter(&self, c: usize) -> Result<SilhouetteCutter, PipelineError> {
         let cam = &self.project.cameras[c];
         let config = self.project.silhouette.with_overrides(&cam.silhouette);
-        let background = match load_camera_image(&self.project_path, cam, CameraImage::Background)? {
+        let background = match load_camera_image(&self.project_path, cam, CameraImage::Background)?
+        {
             Some(image) => Some(image),
             None if config.mode.needs_background()
                 || self.project.carve.volume == ArmVolume::OcclusionAware =>

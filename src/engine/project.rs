@@ -75,7 +75,9 @@ pub enum ProjectError {
     DuplicateCamera { path: PathBuf, name: String },
     #[error("{path}: the project has no cameras; add at least one")]
     NoCameras { path: PathBuf },
-    #[error("camera '{camera}' has no projection matrix yet; calibrate it first (click the cube in the workbench's Calibrate panel, or run `voxarm calibrate`)")]
+    #[error(
+        "camera '{camera}' has no projection matrix yet; calibrate it first (click the cube in the workbench's Calibrate panel, or run `voxarm calibrate`)"
+    )]
     NotCalibrated { camera: String },
     #[error(transparent)]
     Camera(#[from] CameraError),

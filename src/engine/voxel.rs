@@ -68,7 +68,11 @@ impl Grid {
                 origin_cm: self.origin_cm,
             });
         }
-        let voxels = self.dims.iter().map(|&d| d as u128).product::<u128>();
+        // Three axes of up to 2^64 voxels overflow even u128: saturate (then it is refused).
+        let voxels = self
+            .dims
+            .iter()
+            .fold(1u128, |n, &d| n.saturating_mul(d as u128));
         if voxels > MAX_VOXELS as u128 {
             return Err(GridError::TooLarge {
                 dims: self.dims,

@@ -35,6 +35,7 @@ fn image_folders_become_a_new_project_that_opens() {
             row.calibration = folder.join("calibration.png").display().to_string();
         }
         window.out = out.display().to_string();
+        window.target = studio_dir().join("target.json").display().to_string();
     }
     // Each camera's first frame is previewed.
     wait_until(&mut harness, "the previews", |app| {
@@ -50,18 +51,25 @@ fn image_folders_become_a_new_project_that_opens() {
     // its first frame is in.
     let start = std::time::Instant::now();
     while harness.state().doc.as_ref().is_none_or(|d| d.path != made) {
-        assert!(start.elapsed().as_secs() < 120, "{}", harness.state().status.text);
+        assert!(
+            start.elapsed().as_secs() < 120,
+            "{}",
+            harness.state().status.text
+        );
         std::thread::sleep(std::time::Duration::from_millis(10));
         harness.step();
     }
     // Not calibrated yet: the frame worker says so in words instead of carving.
-    wait_until(&mut harness, "the frame worker's answer", |app| app.frame_error.is_some());
+    wait_until(&mut harness, "the frame worker's answer", |app| {
+        app.frame_error.is_some()
+    });
     let error = harness.state().frame_error.clone().unwrap_or_default();
     assert!(error.contains("voxarm calibrate"), "{error}");
     let project = &doc(&harness).project;
     assert_eq!(project.frame_count, STUDIO_FRAMES);
     assert_eq!(project.cameras.len(), studio.cameras.len());
     assert!(project.cameras.iter().all(|c| c.image_from_world.is_none()));
+    assert!(project.target.is_some(), "the studio's cube target");
     assert!(!harness.state().new_project.open, "the window closes");
     assert_eq!(Project::load(&made).unwrap(), *project);
 }
@@ -81,10 +89,16 @@ fn a_folder_without_frames_is_reported_in_the_window() {
     }
     harness.get_by_label("Create").click();
     harness.step();
-    assert!(harness.state().new_project.job.is_some(), "Create starts the job");
+    assert!(
+        harness.state().new_project.job.is_some(),
+        "Create starts the job"
+    );
     wait_until(&mut harness, "the job", |app| app.new_project.job.is_none());
     let error = harness.state().new_project.error.clone().expect("an error");
-    assert!(error.contains("no_frames_here") && error.contains("numbered"), "{error}");
+    assert!(
+        error.contains("no_frames_here") && error.contains("numbered"),
+        "{error}"
+    );
     assert!(
         harness
             .query_all_by_label_contains("holds no numbered image files")

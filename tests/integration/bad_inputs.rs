@@ -162,8 +162,12 @@ fn load(case: &Case, path: &Path, tmp: &Path) -> Result<Loaded, Failure> {
             let size = case.size_px.unwrap_or([32, 24]);
             Ok(Loaded::Image(load_rgb(path, camera, size)?))
         }
-        Loader::Project => Project::load(path).map(|_| Loaded::Other).map_err(Into::into),
-        Loader::Target => Target::load(path).map(|_| Loaded::Other).map_err(Into::into),
+        Loader::Project => Project::load(path)
+            .map(|_| Loaded::Other)
+            .map_err(Into::into),
+        Loader::Target => Target::load(path)
+            .map(|_| Loaded::Other)
+            .map_err(Into::into),
         Loader::Model => ArmModel::load(path)
             .map(|_| Loaded::Other)
             .map_err(Into::into),
@@ -399,7 +403,7 @@ fn regenerate_binary_files() {
 mod generate {
     use std::path::Path;
 
-    use image::{ImageBuffer, Luma, LumaA, Rgb, Rgba, RgbImage};
+    use image::{ImageBuffer, Luma, LumaA, Rgb, RgbImage, Rgba};
 
     /// A smooth colour ramp with some texture, `w` x `h`.
     fn ramp(w: u32, h: u32) -> RgbImage {
@@ -480,8 +484,14 @@ mod generate {
         write(&images.join("truncated.jpg"), &jpeg[..jpeg.len() / 2]);
         write(&images.join("empty.png"), b"");
         write(&images.join("zero_size.png"), &png_header_only(0, 0));
-        write(&images.join("huge_dims.png"), &png_header_only(60_000, 60_000));
-        write(&images.join("not_an_image.png"), b"this is a text file, not a PNG\n");
+        write(
+            &images.join("huge_dims.png"),
+            &png_header_only(60_000, 60_000),
+        );
+        write(
+            &images.join("not_an_image.png"),
+            b"this is a text file, not a PNG\n",
+        );
         write(&images.join("wrong_size.png"), &png_bytes(&ramp(16, 8)));
 
         // 4 x 2 images in other pixel formats; the manifest lists the expected RGB8 values.
@@ -513,7 +523,10 @@ mod generate {
         let background = png_bytes(&ramp(32, 24));
         let person = png_bytes(&ramp_with_person(32, 24));
         // Frame == background: no pixel differs, every silhouette is empty.
-        write(&scenes.join("empty_silhouettes/background.png"), &background);
+        write(
+            &scenes.join("empty_silhouettes/background.png"),
+            &background,
+        );
         write(&scenes.join("empty_silhouettes/frame_00.png"), &background);
         // Black background, white frame: every pixel differs.
         let black = png_bytes(&RgbImage::from_pixel(32, 24, Rgb([0, 0, 0])));
@@ -524,6 +537,9 @@ mod generate {
         write(&scenes.join("missing_frame/background.png"), &background);
         write(&scenes.join("missing_frame/frame_00.png"), &person);
         write(&scenes.join("missing_frame/frame_02.png"), &person);
-        write(&scenes.join("frame_pattern_too_wide/background.png"), &background);
+        write(
+            &scenes.join("frame_pattern_too_wide/background.png"),
+            &background,
+        );
     }
 }

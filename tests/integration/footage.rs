@@ -65,8 +65,16 @@ fn a_project_from_plain_image_folders_calibrates_carves_and_tracks_like_the_demo
     for cam in &studio_project.cameras {
         let folder = studio_dir.join("images").join(&cam.name);
         args.push(format!("--camera={}={}", cam.name, s(&folder)));
-        args.push(format!("--background={}={}", cam.name, s(&folder.join("background.png"))));
-        args.push(format!("--calibration={}={}", cam.name, s(&folder.join("calibration.png"))));
+        args.push(format!(
+            "--background={}={}",
+            cam.name,
+            s(&folder.join("background.png"))
+        ));
+        args.push(format!(
+            "--calibration={}={}",
+            cam.name,
+            s(&folder.join("calibration.png"))
+        ));
     }
     args.extend(["--target".into(), s(&studio_dir.join("target.json"))]);
     args.extend(["--fps".into(), "30".into()]);
@@ -76,20 +84,29 @@ fn a_project_from_plain_image_folders_calibrates_carves_and_tracks_like_the_demo
     assert_eq!(made["first_number"], 0);
     let mine = dir.join("mine/project.json");
     let fresh = Project::load(&mine).unwrap();
-    assert!(fresh.initial_pose.is_none() && fresh.cameras.iter().all(|c| c.image_from_world.is_none()));
+    assert!(
+        fresh.initial_pose.is_none() && fresh.cameras.iter().all(|c| c.image_from_world.is_none())
+    );
     assert!(fresh.cameras.iter().all(|c| c.correspondences.is_empty()));
     assert!(!dir.join("mine/truth.json").exists());
 
     // Not calibrated yet: carving says what to do.
     let (code, err) = voxarm(&["carve", &s(&mine)]);
     assert_eq!(code, 1);
-    assert!(err["error"].as_str().unwrap().contains("voxarm calibrate"), "{err}");
+    assert!(
+        err["error"].as_str().unwrap().contains("voxarm calibrate"),
+        "{err}"
+    );
 
     // Clicks by CSV (the studio's simulated clicks), then calibrate.
     let csv = dir.join("clicks.csv");
     ok(&["points", "export", &s(&studio_path), "--out", &s(&csv)]);
     let imported = ok(&["points", "import", &s(&mine), &s(&csv)]);
-    let clicks: usize = studio_project.cameras.iter().map(|c| c.correspondences.len()).sum();
+    let clicks: usize = studio_project
+        .cameras
+        .iter()
+        .map(|c| c.correspondences.len())
+        .sum();
     assert_eq!(imported["imported"], clicks);
     ok(&["calibrate", &s(&mine)]);
 
@@ -97,7 +114,11 @@ fn a_project_from_plain_image_folders_calibrates_carves_and_tracks_like_the_demo
     let grid = serde_json::to_string(&studio_project.grid).unwrap();
     ok(&["set", &s(&mine), &format!("grid={grid}")]);
     let pose_file = dir.join("pose.json");
-    std::fs::write(&pose_file, serde_json::to_string(&studio_project.initial_pose).unwrap()).unwrap();
+    std::fs::write(
+        &pose_file,
+        serde_json::to_string(&studio_project.initial_pose).unwrap(),
+    )
+    .unwrap();
     ok(&["pose", &s(&mine), "--from", &s(&pose_file)]);
 
     let carved = ok(&["carve", &s(&mine), "--frame", "5"]);
@@ -112,13 +133,28 @@ fn a_project_from_plain_image_folders_calibrates_carves_and_tracks_like_the_demo
     let voxel = project.grid.voxel_cm;
     let filter = project.filter.clone();
     let pipeline = FramePipeline::new(project, &mine).unwrap();
-    let runs = track::track(&pipeline, &filter, &[true], &|_, _| {}, &AtomicBool::new(false)).unwrap();
+    let runs = track::track(
+        &pipeline,
+        &filter,
+        &[true],
+        &|_, _| {},
+        &AtomicBool::new(false),
+    )
+    .unwrap();
     let truth = Truth::load(&studio_dir.join("truth.json")).unwrap();
     let m = metrics::evaluate(&runs[0], &truth, &metrics::shared_low_match(&runs));
     println!("footage project, kalman on: {m:?}");
     // The demo's targets, in voxels (tests/integration/track.rs says why).
-    assert!(m.elbow_err_cm.mean <= 2.0 * voxel, "elbow {:?}", m.elbow_err_cm);
-    assert!(m.wrist_err_cm.mean <= 3.0 * voxel, "wrist {:?}", m.wrist_err_cm);
+    assert!(
+        m.elbow_err_cm.mean <= 2.0 * voxel,
+        "elbow {:?}",
+        m.elbow_err_cm
+    );
+    assert!(
+        m.wrist_err_cm.mean <= 3.0 * voxel,
+        "wrist {:?}",
+        m.wrist_err_cm
+    );
     assert!(m.angle_rmse_deg <= 5.0, "angle RMSE {}", m.angle_rmse_deg);
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -143,35 +179,60 @@ fn footage_mistakes_are_named_by_file() {
     let (code, err) = voxarm(&["new", "--out", &out, &cam_a, &cam_b]);
     assert_eq!(code, 1);
     let message = err["error"].as_str().unwrap();
-    assert!(message.contains("f_002.png") && message.contains("missing"), "{message}");
+    assert!(
+        message.contains("f_002.png") && message.contains("missing"),
+        "{message}"
+    );
 
-    image::RgbImage::new(8, 6).save(b.join("f_002.png")).unwrap();
+    image::RgbImage::new(8, 6)
+        .save(b.join("f_002.png"))
+        .unwrap();
     std::fs::write(a.join("f_003.png"), b"not a png").unwrap();
     let (_, err) = voxarm(&["new", "--out", &out, &cam_a, &cam_b]);
-    assert!(err["error"].as_str().unwrap().contains("f_003.png"), "{err}");
+    assert!(
+        err["error"].as_str().unwrap().contains("f_003.png"),
+        "{err}"
+    );
 
-    image::RgbImage::new(8, 6).save(a.join("f_003.png")).unwrap();
+    image::RgbImage::new(8, 6)
+        .save(a.join("f_003.png"))
+        .unwrap();
     let made = ok(&["new", "--out", &out, &cam_a, &cam_b]);
     assert_eq!(made["frames"], 5);
     let (code, err) = voxarm(&["new", "--out", &out, &cam_a, &cam_b]);
-    assert_eq!(code, 1, "an existing project is not replaced without --force");
+    assert_eq!(
+        code, 1,
+        "an existing project is not replaced without --force"
+    );
     assert!(err["error"].as_str().unwrap().contains("--force"), "{err}");
 
     // A video with no ffmpeg to decode it: the message names the program and the way out.
     std::fs::write(dir.join("clip.mp4"), b"\0\0\0\x18ftypmp42").unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_voxarm"))
-        .args(["new", "--out", &s(&dir.join("v")), &format!("--camera=a={}", s(&dir.join("clip.mp4"))), "--json"])
+        .args([
+            "new",
+            "--out",
+            &s(&dir.join("v")),
+            &format!("--camera=a={}", s(&dir.join("clip.mp4"))),
+            "--json",
+        ])
         .env("VOXARM_FFMPEG", dir.join("no-such-ffmpeg"))
         .output()
         .unwrap();
     let err: Value = serde_json::from_slice(&out.stdout).unwrap();
     let message = err["error"].as_str().unwrap();
-    assert!(message.contains("no-such-ffmpeg") && message.contains("install"), "{message}");
+    assert!(
+        message.contains("no-such-ffmpeg") && message.contains("install"),
+        "{message}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
 fn have_ffmpeg() -> bool {
-    let found = Command::new("ffmpeg").arg("-version").output().is_ok_and(|o| o.status.success());
+    let found = Command::new("ffmpeg")
+        .arg("-version")
+        .output()
+        .is_ok_and(|o| o.status.success());
     if !found {
         assert!(
             std::env::var("REQUIRE_FFMPEG_TESTS").as_deref() != Ok("1"),
@@ -193,11 +254,17 @@ fn a_video_is_decoded_once_into_the_frame_cache() {
     let picture = |n: u32| {
         image::RgbImage::from_fn(64, 48, |x, y| {
             let inside = (x as i64 - 4 * n as i64).abs() < 8 && (y as i64 - 24).abs() < 8;
-            if inside { image::Rgb([230, 40, 40]) } else { image::Rgb([(x * 3) as u8, (y * 4) as u8, 90]) }
+            if inside {
+                image::Rgb([230, 40, 40])
+            } else {
+                image::Rgb([(x * 3) as u8, (y * 4) as u8, 90])
+            }
         })
     };
     for n in 0..12 {
-        picture(n).save(frames.join(format!("f_{n:03}.png"))).unwrap();
+        picture(n)
+            .save(frames.join(format!("f_{n:03}.png")))
+            .unwrap();
     }
     // Lossless RGB video, so the cache can be compared with the pictures.
     let status = Command::new("ffmpeg")
@@ -215,7 +282,10 @@ fn a_video_is_decoded_once_into_the_frame_cache() {
     assert_eq!(made["fps"], 25.0);
     let path = project_dir.join("project.json");
     let project = Project::load(&path).unwrap();
-    assert_eq!(project.cameras[0].images.frames.as_deref(), Some("cache/side/frame_%06d.jpg"));
+    assert_eq!(
+        project.cameras[0].images.frames.as_deref(),
+        Some("cache/side/frame_%06d.jpg")
+    );
     let pipeline_project = project.clone();
     for n in [0usize, 5, 11] {
         let cam = &pipeline_project.cameras[0];
@@ -241,6 +311,9 @@ fn a_video_is_decoded_once_into_the_frame_cache() {
     let first = project_dir.join("cache/side/frame_000000.jpg");
     let stamp = std::fs::metadata(&first).unwrap().modified().unwrap();
     ok(&["new", "--out", &s(&project_dir), &camera, "--force"]);
-    assert_eq!(std::fs::metadata(&first).unwrap().modified().unwrap(), stamp);
+    assert_eq!(
+        std::fs::metadata(&first).unwrap().modified().unwrap(),
+        stamp
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

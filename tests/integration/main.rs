@@ -2,6 +2,7 @@
 
 mod bad_inputs;
 mod calib;
+mod calib_formats;
 mod carve;
 mod fit;
 mod footage;

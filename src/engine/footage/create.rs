@@ -9,7 +9,9 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::video::{self, is_video};
-use super::{FootageError, FrameSequence, IMAGE_EXTENSIONS, common_frames, frame_size, scan_folder};
+use super::{
+    FootageError, FrameSequence, IMAGE_EXTENSIONS, common_frames, frame_size, scan_folder,
+};
 use crate::engine::io::stored_image_path;
 use crate::engine::project::{CameraImages, Project, ProjectCamera};
 use crate::engine::target::Target;
@@ -127,7 +129,12 @@ fn sequence_of(
     }
     if is_video(path) {
         let label = format!("decoding {} (camera {camera})", path.display());
-        let decoded = video::decode(path, cache_dir, &|n| progress(&format!("{label}: {n} frames"), 0.0), cancel)?;
+        let decoded = video::decode(
+            path,
+            cache_dir,
+            &|n| progress(&format!("{label}: {n} frames"), 0.0),
+            cancel,
+        )?;
         return Ok((decoded.frames, decoded.fps));
     }
     let is_image = path
@@ -249,7 +256,10 @@ pub fn create(
             if cancel.load(Ordering::Relaxed) {
                 return Err(FootageError::Cancelled);
             }
-            progress(&format!("reading camera {}", cam.name), i as f32 / spec.cameras.len() as f32);
+            progress(
+                &format!("reading camera {}", cam.name),
+                i as f32 / spec.cameras.len() as f32,
+            );
             let cache = folder.join("cache").join(&cam.name);
             let (seq, video_fps) = sequence_of(&cam.name, &cam.path, &cache, progress, cancel)?;
             fps = fps.or(video_fps);
@@ -329,7 +339,9 @@ pub fn create(
         project.target = Some(stored_image_path(target, project_path));
     }
     if common.count == 1 {
-        notes.push("the footage has a single frame: it can be carved and fitted, not tracked".into());
+        notes.push(
+            "the footage has a single frame: it can be carved and fitted, not tracked".into(),
+        );
     }
     Ok(NewProjectReport {
         project,

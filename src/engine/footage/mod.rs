@@ -73,7 +73,9 @@ pub enum FootageError {
         "no frame number is shared by every camera ({ranges}); the cameras' frames must be numbered alike"
     )]
     NoCommonFrames { ranges: String },
-    #[error("camera '{camera}': cannot read the image {path}: {message}; replace or remove that file")]
+    #[error(
+        "camera '{camera}': cannot read the image {path}: {message}; replace or remove that file"
+    )]
     Unreadable {
         camera: String,
         path: PathBuf,
@@ -254,9 +256,7 @@ pub struct CommonFrames {
 
 /// Matches cameras' sequences by frame number: the shared run is from the largest first number
 /// to the smallest last one; a gap inside it is an error naming the missing files.
-pub fn common_frames(
-    cameras: &[(String, FrameSequence)],
-) -> Result<CommonFrames, FootageError> {
+pub fn common_frames(cameras: &[(String, FrameSequence)]) -> Result<CommonFrames, FootageError> {
     let ranges = || {
         cameras
             .iter()

@@ -85,7 +85,10 @@ fn cameras_are_matched_by_frame_number_and_a_gap_names_the_missing_file() {
         ("b".to_string(), seq(&d.join("b"), &[0, 1, 3])),
     ];
     let err = common_frames(&gap).unwrap_err();
-    assert!(matches!(err, FootageError::MissingFrames { count: 1, .. }), "{err}");
+    assert!(
+        matches!(err, FootageError::MissingFrames { count: 1, .. }),
+        "{err}"
+    );
     assert!(err.to_string().contains("b/frame_002.png"), "{err}");
 
     let apart = vec![
@@ -108,7 +111,10 @@ fn a_frame_of_another_size_or_an_unreadable_frame_is_named() {
     assert_eq!(frame_size("a", &s, 0, 4).unwrap(), [6, 4]);
     write_png(&dir.join("frame_002.png"), 5, 4, 9);
     let err = frame_size("a", &s, 0, 4).unwrap_err();
-    assert!(matches!(err, FootageError::MixedSizes { count: 1, .. }), "{err}");
+    assert!(
+        matches!(err, FootageError::MixedSizes { count: 1, .. }),
+        "{err}"
+    );
     assert!(err.to_string().contains("frame_002.png (5x4)"), "{err}");
     std::fs::write(dir.join("frame_003.png"), b"\x89PNG\r\n\x1a\n broken").unwrap();
     let err = frame_size("a", &s, 0, 4).unwrap_err();
@@ -119,7 +125,10 @@ fn a_frame_of_another_size_or_an_unreadable_frame_is_named() {
 #[test]
 fn quadrants_tile_the_frame_less_the_border() {
     assert_eq!(create::quadrant([640, 480], 0, 0), Some([0, 0, 320, 240]));
-    assert_eq!(create::quadrant([640, 480], 3, 0), Some([320, 240, 320, 240]));
+    assert_eq!(
+        create::quadrant([640, 480], 3, 0),
+        Some([320, 240, 320, 240])
+    );
     assert_eq!(create::quadrant([641, 481], 1, 4), Some([324, 4, 312, 232]));
     assert_eq!(create::quadrant([20, 20], 0, 5), None);
 }
@@ -169,7 +178,11 @@ fn quad_footage_is_split_on_load_into_one_camera_per_quadrant() {
                 .unwrap();
             assert_eq!(image.dimensions(), (16, 11));
             let want = 40 * (q + 1) + index as u8 + 1;
-            assert!(image.pixels().all(|p| p.0 == [want; 3]), "camera {}", cam.name);
+            assert!(
+                image.pixels().all(|p| p.0 == [want; 3]),
+                "camera {}",
+                cam.name
+            );
         }
         let bg = load_camera_image(&spec.project_path, cam, CameraImage::Background)
             .unwrap()

@@ -51,7 +51,9 @@ pub enum VideoError {
     },
     #[error("ffmpeg decoded no frame from {video}; is it a video with a picture stream?")]
     NoFrames { video: PathBuf },
-    #[error("cannot use the frame cache {path}: {message}; check that the project folder is writable")]
+    #[error(
+        "cannot use the frame cache {path}: {message}; check that the project folder is writable"
+    )]
     Cache { path: PathBuf, message: String },
     #[error("cancelled")]
     Cancelled,
@@ -165,7 +167,10 @@ pub fn decode(
                 let _ = child.kill();
                 break;
             }
-            if let Some(n) = line.strip_prefix("frame=").and_then(|n| n.trim().parse().ok()) {
+            if let Some(n) = line
+                .strip_prefix("frame=")
+                .and_then(|n| n.trim().parse().ok())
+            {
                 progress(n);
             }
         }
@@ -222,7 +227,9 @@ fn cache_file(cache_dir: &Path, n: usize) -> PathBuf {
 
 /// Frames 0, 1, ... present without a gap.
 fn count_frames(cache_dir: &Path) -> usize {
-    (0..).take_while(|&n| cache_file(cache_dir, n).is_file()).count()
+    (0..)
+        .take_while(|&n| cache_file(cache_dir, n).is_file())
+        .count()
 }
 
 fn clear_frames(cache_dir: &Path) -> std::io::Result<()> {

@@ -106,7 +106,12 @@ impl<'a> CameraTable<'a> {
         })
     }
 
-    fn bad(&self, field: &str, value: &Spanned<DeValue<'_>>, problem: impl Into<String>) -> ImportError {
+    fn bad(
+        &self,
+        field: &str,
+        value: &Spanned<DeValue<'_>>,
+        problem: impl Into<String>,
+    ) -> ImportError {
         ImportError::BadField {
             path: self.path.to_path_buf(),
             at: At(Some(line_at(self.text, value.span().start))),
@@ -118,20 +123,35 @@ impl<'a> CameraTable<'a> {
 
     fn number(&self, field: &str, value: &Spanned<DeValue<'_>>) -> Result<f64, ImportError> {
         let v = match value.get_ref() {
-            DeValue::Integer(i) => i64::from_str_radix(i.as_str(), i.radix()).ok().map(|v| v as f64),
+            DeValue::Integer(i) => i64::from_str_radix(i.as_str(), i.radix())
+                .ok()
+                .map(|v| v as f64),
             DeValue::Float(f) => f.as_str().parse::<f64>().ok(),
             other => {
-                return Err(self.bad(field, value, format!("expected a number, found a {}", other.type_str())));
+                return Err(self.bad(
+                    field,
+                    value,
+                    format!("expected a number, found a {}", other.type_str()),
+                ));
             }
         };
         match v {
             Some(v) if v.is_finite() => Ok(v),
-            _ => Err(self.bad(field, value, "is not a finite number; the calibration is broken there")),
+            _ => Err(self.bad(
+                field,
+                value,
+                "is not a finite number; the calibration is broken there",
+            )),
         }
     }
 
     /// A list of numbers of one of the lengths `lens`.
-    fn numbers(&self, field: &str, value: &Spanned<DeValue<'_>>, lens: &[usize]) -> Result<Vec<f64>, ImportError> {
+    fn numbers(
+        &self,
+        field: &str,
+        value: &Spanned<DeValue<'_>>,
+        lens: &[usize],
+    ) -> Result<Vec<f64>, ImportError> {
         let DeValue::Array(items) = value.get_ref() else {
             return Err(self.bad(field, value, "expected a list of numbers [ ... ]"));
         };
@@ -140,7 +160,11 @@ impl<'a> CameraTable<'a> {
             return Err(self.bad(
                 field,
                 value,
-                format!("needs {} numbers, found {}; write all of them", want.join(" or "), items.len()),
+                format!(
+                    "needs {} numbers, found {}; write all of them",
+                    want.join(" or "),
+                    items.len()
+                ),
             ));
         }
         items.iter().map(|v| self.number(field, v)).collect()
@@ -172,7 +196,11 @@ impl<'a> CameraTable<'a> {
         let mut px = [0; 2];
         for (slot, v) in px.iter_mut().zip(v) {
             if !(v >= 1.0 && v <= f64::from(u32::MAX) && v.fract() == 0.0) {
-                return Err(self.bad("size", value, format!("{v} is not a positive whole number of pixels")));
+                return Err(self.bad(
+                    "size",
+                    value,
+                    format!("{v} is not a positive whole number of pixels"),
+                ));
             }
             *slot = v as u32;
         }
@@ -189,7 +217,9 @@ impl<'a> CameraTable<'a> {
             return Ok(r);
         }
         let v = self.numbers("rotation", value, &[3])?;
-        Ok(foreign::rotation_from_rodrigues(&Vector3::from_column_slice(&v)))
+        Ok(foreign::rotation_from_rodrigues(
+            &Vector3::from_column_slice(&v),
+        ))
     }
 
     fn camera(&self) -> Result<ForeignCamera, ImportError> {
@@ -215,7 +245,8 @@ impl<'a> CameraTable<'a> {
         }
         let image_size_px = self.size()?;
         let matrix = self.require("matrix")?;
-        let k = foreign::check_k(&self.matrix3("matrix", matrix)?).map_err(|p| self.bad("matrix", matrix, p))?;
+        let k = foreign::check_k(&self.matrix3("matrix", matrix)?)
+            .map_err(|p| self.bad("matrix", matrix, p))?;
         let distortions = self.require("distortions")?;
         let coeffs = self.numbers("distortions", distortions, &[4, 5, 8, 12, 14])?;
         let distortion = OpenCvDistortion::from_coefficients(&coeffs)

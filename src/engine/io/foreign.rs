@@ -289,7 +289,11 @@ pub fn max_shift_px(
             let n = DVec2::new(p.x / p.z, p.y / p.z);
             let d = (a(n) - b(n)).length();
             // NaN (a model that blows up) counts as an infinite shift.
-            worst = if d.is_nan() { f64::INFINITY } else { worst.max(d) };
+            worst = if d.is_nan() {
+                f64::INFINITY
+            } else {
+                worst.max(d)
+            };
         }
     }
     worst
@@ -337,7 +341,11 @@ mod tests {
 
         assert!(check_rotation(&(Matrix3::identity() * 1.01)).is_err());
         let reflection = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, -1.0));
-        assert!(check_rotation(&reflection).unwrap_err().contains("reflection"));
+        assert!(
+            check_rotation(&reflection)
+                .unwrap_err()
+                .contains("reflection")
+        );
         let rounded = rotation_from_rodrigues(&Vector3::new(0.3, -0.2, 0.1)).map(|v| {
             (v * 1e6).round() / 1e6 // six decimals, as many files write
         });
@@ -375,7 +383,8 @@ mod tests {
             DVec3::Z,
         )
         .unwrap();
-        let f = ForeignCamera::from_camera(&cam, WorldUnit::Millimetre, PixelOrigin::FirstPixelCentre);
+        let f =
+            ForeignCamera::from_camera(&cam, WorldUnit::Millimetre, PixelOrigin::FirstPixelCentre);
         assert_relative_eq!(f.k[(0, 2)], 319.5, epsilon = 1e-9);
         assert_relative_eq!(
             f.camera_from_world_translation.norm(),
@@ -388,7 +397,11 @@ mod tests {
             f.image_from_world_cm(WorldUnit::Millimetre, PixelOrigin::FirstPixelCentre),
         )
         .unwrap();
-        assert_relative_eq!(back.image_from_world(), cam.image_from_world(), epsilon = 1e-9);
+        assert_relative_eq!(
+            back.image_from_world(),
+            cam.image_from_world(),
+            epsilon = 1e-9
+        );
     }
 
     #[test]
@@ -398,6 +411,10 @@ mod tests {
         d.coeffs[3] = 1e-3; // p2
         let shift = max_shift_px(&k, [640, 480], |n| pixel(&k, d.apply(n)), |n| pixel(&k, n));
         // At the corner (0.4, 0.3): p2 (r^2 + 2 x^2) = 1e-3 * 0.57, times 800 px.
-        assert_relative_eq!(shift, 800.0 * 1e-3 * ((0.57f64).powi(2) + 0.24f64.powi(2)).sqrt(), epsilon = 1e-9);
+        assert_relative_eq!(
+            shift,
+            800.0 * 1e-3 * ((0.57f64).powi(2) + 0.24f64.powi(2)).sqrt(),
+            epsilon = 1e-9
+        );
     }
 }

@@ -80,38 +80,94 @@ pub fn parse_yaml(text: &str, path: &Path) -> Result<Vec<ForeignCamera>, ImportE
 
 /// Parses the JSON layout (`path` as for [`parse_yaml`]).
 pub fn parse_json(text: &str, path: &Path) -> Result<Vec<ForeignCamera>, ImportError> {
-    let value: serde_json::Value =
-        serde_json::from_str(text).map_err(|e| ImportError::Syntax {
-            path: path.to_path_buf(),
-            at: At(Some(e.line())),
-            message: format!("not valid JSON ({e}); fix the file there"),
-        })?;
-    fields::cameras(&node_from_json(value), path)
+    let root: Node = serde_json::from_str(text).map_err(|e| ImportError::Syntax {
+        path: path.to_path_buf(),
+        at: At(Some(e.line())),
+        message: format!("not valid JSON ({e}); fix the file there"),
+    })?;
+    fields::cameras(&root, path)
 }
 
-fn node_from_json(value: serde_json::Value) -> Node {
-    let node = |value, tag| Node {
+/// JSON into a [`Node`] tree, keeping the file's key order and refusing duplicate keys
+/// (`serde_json::Value` would sort the keys and keep the last duplicate).
+impl<'de> serde::Deserialize<'de> for Node {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        deserializer.deserialize_any(NodeVisitor)
+    }
+}
+
+struct NodeVisitor;
+
+fn untagged(value: Value) -> Node {
+    Node {
         value,
-        tag,
+        tag: None,
         line: None,
-    };
-    match value {
-        serde_json::Value::Object(map) => {
-            let mut tag = None;
-            let mut entries = Vec::with_capacity(map.len());
-            for (k, v) in map {
-                match (k.as_str(), v) {
-                    ("type_id", serde_json::Value::String(t)) => tag = Some(t),
-                    (_, v) => entries.push((k, node_from_json(v))),
-                }
+    }
+}
+
+impl<'de> serde::de::Visitor<'de> for NodeVisitor {
+    type Value = Node;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("a JSON value")
+    }
+
+    fn visit_bool<E>(self, v: bool) -> Result<Node, E> {
+        Ok(untagged(Value::Scalar(v.to_string())))
+    }
+
+    fn visit_i64<E>(self, v: i64) -> Result<Node, E> {
+        Ok(untagged(Value::Scalar(v.to_string())))
+    }
+
+    fn visit_u64<E>(self, v: u64) -> Result<Node, E> {
+        Ok(untagged(Value::Scalar(v.to_string())))
+    }
+
+    fn visit_f64<E>(self, v: f64) -> Result<Node, E> {
+        // `{:?}` prints the shortest text that parses back to the same f64.
+        Ok(untagged(Value::Scalar(format!("{v:?}"))))
+    }
+
+    fn visit_str<E>(self, v: &str) -> Result<Node, E> {
+        Ok(untagged(Value::Scalar(v.to_string())))
+    }
+
+    fn visit_unit<E>(self) -> Result<Node, E> {
+        Ok(untagged(Value::Scalar("null".into())))
+    }
+
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Node, A::Error> {
+        let mut items = Vec::new();
+        while let Some(item) = seq.next_element::<Node>()? {
+            items.push(item);
+        }
+        Ok(untagged(Value::Seq(items)))
+    }
+
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Node, A::Error> {
+        let mut entries: Vec<(String, Node)> = Vec::new();
+        let mut tag = None;
+        while let Some((key, value)) = map.next_entry::<String, Node>()? {
+            if entries.iter().any(|(k, _)| *k == key) {
+                return Err(serde::de::Error::custom(format!(
+                    "key '{key}' appears twice in one object; keep one"
+                )));
             }
-            node(Value::Map(entries), tag)
+            if key == "type_id"
+                && let Value::Scalar(t) = &value.value
+            {
+                tag = Some(t.clone());
+                continue;
+            }
+            entries.push((key, value));
         }
-        serde_json::Value::Array(items) => {
-            node(Value::Seq(items.into_iter().map(node_from_json).collect()), None)
-        }
-        serde_json::Value::String(s) => node(Value::Scalar(s), None),
-        other => node(Value::Scalar(other.to_string()), None),
+        Ok(Node {
+            value: Value::Map(entries),
+            tag,
+            line: None,
+        })
     }
 }
 
@@ -176,14 +232,21 @@ fn matrices(cam: &ForeignCamera) -> [(&'static str, usize, usize, Vec<f64>); 4] 
         ("camera_matrix", 3, 3, row_major(&cam.k)),
         ("dist_coeffs", 1, 5, cam.distortion.first_five().to_vec()),
         ("R", 3, 3, row_major(&cam.camera_from_world_rotation)),
-        ("t", 3, 1, cam.camera_from_world_translation.iter().copied().collect()),
+        (
+            "t",
+            3,
+            1,
+            cam.camera_from_world_translation.iter().copied().collect(),
+        ),
     ]
 }
 
 /// The camera named by the file when a file holds one camera's fields at the top level.
 fn single_camera_name(path: &Path) -> String {
-    path.file_stem()
-        .map_or_else(|| "camera".to_string(), |s| s.to_string_lossy().into_owned())
+    path.file_stem().map_or_else(
+        || "camera".to_string(),
+        |s| s.to_string_lossy().into_owned(),
+    )
 }
 
 #[cfg(test)]

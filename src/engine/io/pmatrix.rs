@@ -65,7 +65,9 @@ pub fn write_matrix(image_from_world: &Matrix3x4<f64>, unit: WorldUnit) -> Strin
         unit.symbol()
     );
     for r in 0..3 {
-        let row: Vec<String> = (0..4).map(|c| image_from_world[(r, c)].to_string()).collect();
+        let row: Vec<String> = (0..4)
+            .map(|c| image_from_world[(r, c)].to_string())
+            .collect();
         out.push_str(&row.join(" "));
         out.push('\n');
     }

@@ -26,7 +26,9 @@ pub enum PointsError {
         line: usize,
         found: usize,
     },
-    #[error("{path}:{line}: '{token}' is not a finite pixel coordinate; write a plain decimal number")]
+    #[error(
+        "{path}:{line}: '{token}' is not a finite pixel coordinate; write a plain decimal number"
+    )]
     Number {
         path: PathBuf,
         line: usize,
@@ -48,7 +50,9 @@ pub enum PointsError {
         point: String,
         example: String,
     },
-    #[error("{path}:{line}: camera '{camera}' point '{point}' is given twice; keep one of the lines")]
+    #[error(
+        "{path}:{line}: camera '{camera}' point '{point}' is given twice; keep one of the lines"
+    )]
     Duplicate {
         path: PathBuf,
         line: usize,
@@ -177,7 +181,11 @@ pub fn to_csv(project: &Project) -> String {
     for cam in &project.cameras {
         for c in &cam.correspondences {
             // `{}` prints the shortest text that parses back to the same f64.
-            let _ = writeln!(out, "{},{},{},{}", cam.name, c.point, c.pixel_px[0], c.pixel_px[1]);
+            let _ = writeln!(
+                out,
+                "{},{},{},{}",
+                cam.name, c.point, c.pixel_px[0], c.pixel_px[1]
+            );
         }
     }
     out
@@ -232,7 +240,13 @@ mod tests {
         apply(&mut p, &rows, false);
         assert_eq!(p.cameras[0].correspondences.len(), 2);
         assert_eq!(p.cameras[0].correspondences[0].pixel_px, [5.0, 6.0]);
-        let only = parse_csv(&format!("front,{other},1,1"), Path::new("c.csv"), &p, &target).unwrap();
+        let only = parse_csv(
+            &format!("front,{other},1,1"),
+            Path::new("c.csv"),
+            &p,
+            &target,
+        )
+        .unwrap();
         apply(&mut p, &only, true);
         assert_eq!(p.cameras[0].correspondences.len(), 1);
         assert_eq!(p.cameras[1].correspondences.len(), 1, "left untouched");

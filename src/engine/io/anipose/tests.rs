@@ -69,7 +69,10 @@ fn written_files_read_back_exactly() {
         assert_eq!(a.image_size_px, b.image_size_px);
         assert_eq!(a.k, b.k);
         assert_eq!(a.distortion, b.distortion);
-        assert_eq!(a.camera_from_world_translation, b.camera_from_world_translation);
+        assert_eq!(
+            a.camera_from_world_translation,
+            b.camera_from_world_translation
+        );
         assert_relative_eq!(
             a.camera_from_world_rotation,
             b.camera_from_world_rotation,
@@ -86,25 +89,71 @@ fn bad_tables_are_refused_with_line_camera_and_field() {
         "{e}"
     );
     let e = err(&SAMPLE.replacen("size = [ 640, 480,]\n", "", 1));
-    assert_eq!(e.to_string(), "calib.toml:4: camera 'cam_0' has no size; add it");
+    assert_eq!(
+        e.to_string(),
+        "calib.toml:4: camera 'cam_0' has no size; add it"
+    );
     let e = err(&SAMPLE.replacen("[ 0.0, 0.0, 1.0,],]", "[ 0.0, 0.0, 1.0, 2.0],]", 1));
-    assert!(e.to_string().contains("calib.toml:7: camera 'cam_0', matrix: needs 3 numbers, found 4"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("calib.toml:7: camera 'cam_0', matrix: needs 3 numbers, found 4"),
+        "{e}"
+    );
     let e = err(&SAMPLE.replacen("[ 0.0, 1000.0, 3000.0,]", "[ 0.0, nan, 3000.0,]", 1));
-    assert!(e.to_string().contains("translation: is not a finite number"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("translation: is not a finite number"),
+        "{e}"
+    );
     let e = err(&SAMPLE.replacen("rotation = [ 1.2091995761561454,", "rotation = [ \"x\",", 1));
-    assert!(e.to_string().contains("expected a number, found a string"), "{e}");
-    let e = err(&SAMPLE.replacen("rotation = [ 1.2091995761561454, 1.2091995761561454, -1.2091995761561454,]", "rotation = [[1, 0, 0], [0, 1, 0], [0, 0, 2]]", 1));
+    assert!(
+        e.to_string().contains("expected a number, found a string"),
+        "{e}"
+    );
+    let e = err(&SAMPLE.replacen(
+        "rotation = [ 1.2091995761561454, 1.2091995761561454, -1.2091995761561454,]",
+        "rotation = [[1, 0, 0], [0, 1, 0], [0, 0, 2]]",
+        1,
+    ));
     assert!(e.to_string().contains("rotation: is not a rotation"), "{e}");
-    let e = err(&SAMPLE.replacen("distortions = [ -0.1, 0.0, 0.0, 0.0, 0.0,]", "distortions = [ -0.1, 0.0, 0.0]", 1));
-    assert!(e.to_string().contains("needs 4 or 5 or 8 or 12 or 14 numbers, found 3"), "{e}");
+    let e = err(&SAMPLE.replacen(
+        "distortions = [ -0.1, 0.0, 0.0, 0.0, 0.0,]",
+        "distortions = [ -0.1, 0.0, 0.0]",
+        1,
+    ));
+    assert!(
+        e.to_string()
+            .contains("needs 4 or 5 or 8 or 12 or 14 numbers, found 3"),
+        "{e}"
+    );
     let e = err(&SAMPLE.replacen("size = [ 640, 480,]", "size = [ 640.5, 480,]", 1));
-    assert!(e.to_string().contains("not a positive whole number of pixels"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("not a positive whole number of pixels"),
+        "{e}"
+    );
     let e = err(&format!("version = 2\n{SAMPLE}"));
-    assert!(e.to_string().contains("calib.toml:1: top-level key 'version' is not a camera table"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("calib.toml:1: top-level key 'version' is not a camera table"),
+        "{e}"
+    );
     let e = err("[cam_0\nname = 1\n");
-    assert!(matches!(e, ImportError::Syntax { at: At(Some(1)), .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            ImportError::Syntax {
+                at: At(Some(1)),
+                ..
+            }
+        ),
+        "{e}"
+    );
     assert!(e.to_string().contains("not valid TOML"), "{e}");
-    assert!(matches!(err("[metadata]\nerror = 0.1\n"), ImportError::NoCamerasIn { .. }));
+    assert!(matches!(
+        err("[metadata]\nerror = 0.1\n"),
+        ImportError::NoCamerasIn { .. }
+    ));
     let deep = format!("a = {}1{}\n", "[".repeat(500), "]".repeat(500));
     assert!(matches!(err(&deep), ImportError::Syntax { .. }));
 }

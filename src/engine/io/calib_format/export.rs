@@ -36,7 +36,9 @@ pub enum ExportError {
     },
     #[error("camera '{camera}': {rule}; rename the camera")]
     BadName { camera: String, rule: &'static str },
-    #[error("{path} is a file; pmatrix writes one NAME.txt per camera into a folder: name a folder")]
+    #[error(
+        "{path} is a file; pmatrix writes one NAME.txt per camera into a folder: name a folder"
+    )]
     NotAFolder { path: PathBuf },
     #[error("cannot create the folder {path}: {io}; check the path and its permissions")]
     CreateDir { path: PathBuf, io: std::io::Error },
@@ -100,7 +102,11 @@ pub fn export(
                 if format == CalibFormat::OpencvYaml && !opencv::is_yaml_key(&cam.name) {
                     return Err(bad_name(cam, YAML_KEY_RULE));
                 }
-                lossy(cam, "the skew K[0][1] (OpenCV ignores it)", skew_shift_px(cam))?;
+                lossy(
+                    cam,
+                    "the skew K[0][1] (OpenCV ignores it)",
+                    skew_shift_px(cam),
+                )?;
                 out.push(ForeignCamera::from_camera(cam, unit, format.pixel_origin()));
             }
             let text = match format {
@@ -262,7 +268,17 @@ fn is_file_name(name: &str) -> bool {
 fn safe_file_name(name: &str) -> String {
     let s: String = name
         .chars()
-        .map(|c| if c.is_alphanumeric() || c == '-' || c == '_' { c } else { '_' })
+        .map(|c| {
+            if c.is_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
         .collect();
-    if s.is_empty() { "calibration".into() } else { s }
+    if s.is_empty() {
+        "calibration".into()
+    } else {
+        s
+    }
 }

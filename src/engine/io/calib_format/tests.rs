@@ -82,14 +82,22 @@ fn round_trip(format: CalibFormat, unit: WorldUnit, distortion: RadialDistortion
     for (pc, truth) in back.cameras.iter().zip(&cams) {
         let cam = pc.camera().unwrap();
         let err = relative_error(cam.image_from_world(), truth.image_from_world());
-        assert!(err < 1e-9, "{} {}: relative error {err:e}", format.name(), pc.name);
+        assert!(
+            err < 1e-9,
+            "{} {}: relative error {err:e}",
+            format.name(),
+            pc.name
+        );
         assert_eq!(cam.distortion(), truth.distortion(), "{}", format.name());
     }
 }
 
 #[test]
 fn every_format_round_trips_a_studio_rig() {
-    let distorted = RadialDistortion { k1: -0.08, k2: 0.015 };
+    let distorted = RadialDistortion {
+        k1: -0.08,
+        k2: 0.015,
+    };
     for unit in WorldUnit::ALL {
         round_trip(CalibFormat::OpencvYaml, unit, distorted);
         round_trip(CalibFormat::OpencvJson, unit, distorted);
@@ -129,10 +137,17 @@ fn each_sample_puts_the_known_points_on_the_known_pixels() {
         let side = project.cameras[1].camera().unwrap();
         // Without distortion: (0.1, -0.25) normalised, 800 px focal, centre (320, 240).
         let side_px = side.project(DVec3::new(-30.0, 0.0, 175.0)).unwrap();
-        assert!((side_px - glam::DVec2::new(400.0, 40.0)).length() < 1e-9, "{file}: {side_px}");
+        assert!(
+            (side_px - glam::DVec2::new(400.0, 40.0)).length() < 1e-9,
+            "{file}: {side_px}"
+        );
         let front_px = front.project(DVec3::new(0.0, 30.0, 175.0)).unwrap();
         // k1 = -0.1 scales by 1 - 0.1 r^2 = 0.99275: (399.42, 41.45).
-        let expected = if distorted { glam::DVec2::new(399.42, 41.45) } else { glam::DVec2::new(400.0, 40.0) };
+        let expected = if distorted {
+            glam::DVec2::new(399.42, 41.45)
+        } else {
+            glam::DVec2::new(400.0, 40.0)
+        };
         assert!((front_px - expected).length() < 1e-9, "{file}: {front_px}");
         assert!((front.center_in_world() - DVec3::new(300.0, 0.0, 100.0)).length() < 1e-9);
     }
@@ -150,7 +165,12 @@ fn import_reports_unmatched_names_and_refuses_a_size_mismatch() {
     assert_eq!(report.not_in_project, ["side"]);
     assert_eq!(report.not_in_file, ["top"]);
     assert_eq!(report.warnings.len(), 2, "{:?}", report.warnings);
-    assert!(report.warnings.iter().any(|w| w.contains("'side' is in the file but not in the project")));
+    assert!(
+        report
+            .warnings
+            .iter()
+            .any(|w| w.contains("'side' is in the file but not in the project"))
+    );
     assert!(project.cameras[1].image_from_world.is_none());
 
     let mut none = two_cameras();
@@ -159,7 +179,11 @@ fn import_reports_unmatched_names_and_refuses_a_size_mismatch() {
     }
     let before = none.clone();
     let err = import_into(&mut none, &yml, CalibFormat::OpencvYaml, &options).unwrap_err();
-    assert!(err.to_string().contains("(file: front, side; project: xfront, xside)"), "{err}");
+    assert!(
+        err.to_string()
+            .contains("(file: front, side; project: xfront, xside)"),
+        "{err}"
+    );
     assert_eq!(none, before);
 
     let mut small = two_cameras();
@@ -179,7 +203,11 @@ fn unmodelled_distortion_is_refused_unless_lossy_and_a_negligible_one_passes() {
     let text = std::fs::read_to_string(samples().join("two_cameras.yml")).unwrap();
     let write = |p1: &str| {
         let path = s.0.join(format!("p1_{p1}.yml"));
-        let t = text.replacen("-1.0000000000000001e-01, 0., 0.,", &format!("-1.0000000000000001e-01, 0., {p1},"), 1);
+        let t = text.replacen(
+            "-1.0000000000000001e-01, 0., 0.,",
+            &format!("-1.0000000000000001e-01, 0., {p1},"),
+            1,
+        );
         std::fs::write(&path, t).unwrap();
         path
     };
@@ -194,12 +222,22 @@ fn unmodelled_distortion_is_refused_unless_lossy_and_a_negligible_one_passes() {
     assert!(err.to_string().contains("--lossy"), "{err}");
     options.lossy = true;
     let report = import_into(&mut project, &strong, CalibFormat::OpencvYaml, &options).unwrap();
-    assert!(report.warnings[0].contains("dropped the distortion terms p1"), "{:?}", report.warnings);
+    assert!(
+        report.warnings[0].contains("dropped the distortion terms p1"),
+        "{:?}",
+        report.warnings
+    );
     assert_eq!(project.cameras[0].distortion.k1, -0.1);
 
     options.lossy = false;
     let faint = write("1e-6");
-    let report = import_into(&mut two_cameras(), &faint, CalibFormat::OpencvYaml, &options).unwrap();
+    let report = import_into(
+        &mut two_cameras(),
+        &faint,
+        CalibFormat::OpencvYaml,
+        &options,
+    )
+    .unwrap();
     assert!(report.warnings.is_empty(), "{:?}", report.warnings);
 }
 
@@ -208,9 +246,19 @@ fn importing_a_format_without_distortion_resets_it_with_a_warning() {
     let mut project = two_cameras();
     project.cameras[0].distortion = RadialDistortion { k1: -0.2, k2: 0.0 };
     let options = CalibOptions::for_format(CalibFormat::Pmatrix);
-    let report = import_into(&mut project, &samples().join("pmatrix"), CalibFormat::Pmatrix, &options).unwrap();
+    let report = import_into(
+        &mut project,
+        &samples().join("pmatrix"),
+        CalibFormat::Pmatrix,
+        &options,
+    )
+    .unwrap();
     assert!(project.cameras[0].distortion.is_zero());
-    assert!(report.warnings[0].contains("reset to 0"), "{:?}", report.warnings);
+    assert!(
+        report.warnings[0].contains("reset to 0"),
+        "{:?}",
+        report.warnings
+    );
 }
 
 #[test]
@@ -221,24 +269,40 @@ fn export_refuses_what_the_format_cannot_hold_unless_lossy() {
     let par = s.0.join("studio_par.txt");
     let err = export(&project, &par, CalibFormat::Middlebury, &options).unwrap_err();
     assert!(
-        matches!(&err, ExportError::Lossy { what: "radial distortion", .. }),
+        matches!(
+            &err,
+            ExportError::Lossy {
+                what: "radial distortion",
+                ..
+            }
+        ),
         "{err}"
     );
     assert!(!par.exists(), "nothing is written when a camera is refused");
     options.lossy = true;
     let report = export(&project, &par, CalibFormat::Middlebury, &options).unwrap();
     assert_eq!(report.warnings.len(), project.cameras.len());
-    assert_eq!(report.files, [par.clone()]);
+    assert_eq!(report.files, std::slice::from_ref(&par));
 
     // A skewed camera: OpenCV's functions use fx, fy, cx, cy only.
     let k = nalgebra::Matrix3::new(800.0, 5.0, 320.0, 0.0, 800.0, 240.0, 0.0, 0.0, 1.0);
-    let skewed = Camera::from_krt("front", [640, 480], &k, &nalgebra::Matrix3::identity(), &nalgebra::Vector3::new(0.0, 0.0, 300.0)).unwrap();
+    let skewed = Camera::from_krt(
+        "front",
+        [640, 480],
+        &k,
+        &nalgebra::Matrix3::identity(),
+        &nalgebra::Vector3::new(0.0, 0.0, 300.0),
+    )
+    .unwrap();
     let mut p = two_cameras();
     p.cameras[0] = project_camera("front", [640, 480], Some(&skewed));
     let options = CalibOptions::for_format(CalibFormat::OpencvJson);
     let err = export(&p, &s.0.join("c.json"), CalibFormat::OpencvJson, &options).unwrap_err();
     assert!(err.to_string().contains("skew"), "{err}");
-    let lossy = CalibOptions { lossy: true, ..options };
+    let lossy = CalibOptions {
+        lossy: true,
+        ..options
+    };
     let report = export(&p, &s.0.join("c.json"), CalibFormat::OpencvJson, &lossy).unwrap();
     assert_eq!(report.skipped, ["side"]);
     assert_eq!(report.warnings.len(), 2, "{:?}", report.warnings);
@@ -247,17 +311,28 @@ fn export_refuses_what_the_format_cannot_hold_unless_lossy() {
 #[test]
 fn export_checks_names_folders_and_calibration() {
     let s = Scratch::new("names");
-    let cam = rig::cameras(1, 640, 480, RadialDistortion::default()).unwrap().remove(0);
+    let cam = rig::cameras(1, 640, 480, RadialDistortion::default())
+        .unwrap()
+        .remove(0);
     let mut p = two_cameras();
     p.cameras[0] = project_camera("my cam", [640, 480], Some(&cam));
     let yaml = CalibOptions::for_format(CalibFormat::OpencvYaml);
     let err = export(&p, &s.0.join("c.yml"), CalibFormat::OpencvYaml, &yaml).unwrap_err();
-    assert!(matches!(&err, ExportError::BadName { camera, .. } if camera == "my cam"), "{err}");
+    assert!(
+        matches!(&err, ExportError::BadName { camera, .. } if camera == "my cam"),
+        "{err}"
+    );
     let json = CalibOptions::for_format(CalibFormat::OpencvJson);
     export(&p, &s.0.join("c.json"), CalibFormat::OpencvJson, &json).unwrap();
     let mut back = two_cameras();
     back.cameras[0].name = "my cam".into();
-    import_into(&mut back, &s.0.join("c.json"), CalibFormat::OpencvJson, &json).unwrap();
+    import_into(
+        &mut back,
+        &s.0.join("c.json"),
+        CalibFormat::OpencvJson,
+        &json,
+    )
+    .unwrap();
 
     let pm = CalibOptions::for_format(CalibFormat::Pmatrix);
     let err = export(&p, &s.0.join("c.json"), CalibFormat::Pmatrix, &pm).unwrap_err();

@@ -24,13 +24,21 @@ pub(super) fn cameras(root: &Node, path: &Path) -> Result<Vec<ForeignCamera>, Im
         });
     };
     if K_KEYS.iter().any(|k| get(entries, k).is_some()) {
-        return Ok(vec![camera(&single_camera_name(path), entries, root.line, path)?]);
+        return Ok(vec![camera(
+            &single_camera_name(path),
+            entries,
+            root.line,
+            path,
+        )?]);
     }
     let mut out = Vec::new();
     for (name, node) in entries {
         if let Value::Map(fields) = &node.value
             && node.tag.is_none()
-            && CAMERA_KEYS.iter().flat_map(|keys| keys.iter()).any(|k| get(fields, k).is_some())
+            && CAMERA_KEYS
+                .iter()
+                .flat_map(|keys| keys.iter())
+                .any(|k| get(fields, k).is_some())
         {
             out.push(camera(name, fields, node.line, path)?);
         }
@@ -179,14 +187,22 @@ impl<'a> Fields<'a> {
             (Value::Map(m), Some("opencv-matrix")) => {
                 let part = |key: &str| {
                     get(m, key).ok_or_else(|| {
-                        self.bad(field, node, format!("the opencv-matrix has no '{key}'; add it"))
+                        self.bad(
+                            field,
+                            node,
+                            format!("the opencv-matrix has no '{key}'; add it"),
+                        )
                     })
                 };
                 let rows = self.count(&format!("{field}.rows"), part("rows")?)? as usize;
                 let cols = self.count(&format!("{field}.cols"), part("cols")?)? as usize;
                 let dt = part("dt")?;
                 if !matches!(&dt.value, Value::Scalar(t) if DT_TYPES.contains(&t.as_str())) {
-                    return Err(self.bad(field, dt, "dt must be an element type such as d (double)"));
+                    return Err(self.bad(
+                        field,
+                        dt,
+                        "dt must be an element type such as d (double)",
+                    ));
                 }
                 let data = part("data")?;
                 let Value::Seq(items) = &data.value else {
@@ -200,7 +216,10 @@ impl<'a> Fields<'a> {
                     return Err(self.bad(
                         field,
                         data,
-                        format!("rows x cols is {rows}x{cols} but data has {} numbers; make them agree", values.len()),
+                        format!(
+                            "rows x cols is {rows}x{cols} but data has {} numbers; make them agree",
+                            values.len()
+                        ),
                     ));
                 }
                 Ok(Numbers { rows, cols, values })
@@ -223,10 +242,18 @@ impl<'a> Fields<'a> {
                 let mut cols = None;
                 for row in rows {
                     let Value::Seq(items) = &row.value else {
-                        return Err(self.bad(field, row, "mixes numbers and lists; write one list per row"));
+                        return Err(self.bad(
+                            field,
+                            row,
+                            "mixes numbers and lists; write one list per row",
+                        ));
                     };
                     if !items.iter().all(is_scalar) || cols.is_some_and(|c| c != items.len()) {
-                        return Err(self.bad(field, row, "its rows must be lists of numbers of one length"));
+                        return Err(self.bad(
+                            field,
+                            row,
+                            "its rows must be lists of numbers of one length",
+                        ));
                     }
                     cols = Some(items.len());
                     values.extend(scalars(items)?);
@@ -263,7 +290,9 @@ impl<'a> Fields<'a> {
             ])),
             (None, None, Some((_, node))) => {
                 let n = self.numbers("image_size", node)?;
-                let v = n.vector(Some(2)).map_err(|p| self.bad("image_size", node, p))?;
+                let v = n
+                    .vector(Some(2))
+                    .map_err(|p| self.bad("image_size", node, p))?;
                 let mut px = [0; 2];
                 for (slot, v) in px.iter_mut().zip(v) {
                     let scalar = Node {
@@ -299,7 +328,9 @@ impl<'a> Fields<'a> {
             Some((key, node)) => {
                 let n = self.numbers(key, node)?;
                 let v = n.vector(Some(3)).map_err(|p| self.bad(key, node, p))?;
-                Some(foreign::rotation_from_rodrigues(&Vector3::from_column_slice(v)))
+                Some(foreign::rotation_from_rodrigues(
+                    &Vector3::from_column_slice(v),
+                ))
             }
             None => None,
         };
@@ -315,8 +346,7 @@ impl<'a> Fields<'a> {
                 }
                 Ok(r)
             }
-            (Some((_, _, r)), None) => Ok(r),
-            (None, Some(r)) => Ok(r),
+            (Some((_, _, r)), None) | (None, Some(r)) => Ok(r),
             (None, None) => Err(ImportError::MissingField {
                 path: self.path.to_path_buf(),
                 at,

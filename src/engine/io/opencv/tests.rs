@@ -129,33 +129,67 @@ fn field_errors_name_the_line_the_camera_and_the_field() {
         matches!(&err, ImportError::BadField { at: At(Some(22)), camera, field, .. } if camera == "front" && field == "R"),
         "{err}"
     );
-    assert!(err.to_string().starts_with("c.yml:22: camera 'front', R: is not a rotation"), "{err}");
+    assert!(
+        err.to_string()
+            .starts_with("c.yml:22: camera 'front', R: is not a rotation"),
+        "{err}"
+    );
 
-    let err = yaml_err(&front_with("      cols: 1\n      dt: d\n      data: [ 0., 1000., 3000. ]", "      cols: 1\n      dt: d\n      data: [ 0., 1000. ]"));
-    assert!(err.to_string().contains("rows x cols is 3x1 but data has 2"), "{err}");
+    let err = yaml_err(&front_with(
+        "      cols: 1\n      dt: d\n      data: [ 0., 1000., 3000. ]",
+        "      cols: 1\n      dt: d\n      data: [ 0., 1000. ]",
+    ));
+    assert!(
+        err.to_string()
+            .contains("rows x cols is 3x1 but data has 2"),
+        "{err}"
+    );
 
     let err = yaml_err(&front_with("0., 1000., 3000.", "0., .Nan, 3000."));
     assert!(err.to_string().contains("'.Nan' is not a number"), "{err}");
     let err = yaml_err(&front_with("0., 1000., 3000.", "0., inf, 3000."));
     assert!(err.to_string().contains("not a finite number"), "{err}");
 
-    let err = yaml_err(&front_with("   camera_matrix: !!opencv-matrix", "   K_typo: !!opencv-matrix"));
+    let err = yaml_err(&front_with(
+        "   camera_matrix: !!opencv-matrix",
+        "   K_typo: !!opencv-matrix",
+    ));
     assert!(
         matches!(&err, ImportError::MissingField { at: At(Some(8)), camera, .. } if camera == "front"),
         "{err}"
     );
-    assert!(err.to_string().contains("camera_matrix (or cameraMatrix, K)"), "{err}");
+    assert!(
+        err.to_string()
+            .contains("camera_matrix (or cameraMatrix, K)"),
+        "{err}"
+    );
 
-    let err = yaml_err(&front_with("   R: !!opencv-matrix", "   R: !!opencv-nd-matrix"));
+    let err = yaml_err(&front_with(
+        "   R: !!opencv-matrix",
+        "   R: !!opencv-nd-matrix",
+    ));
     assert!(err.to_string().contains("tagged opencv-nd-matrix"), "{err}");
 
-    let err = yaml_err(&front_with("   t: !!opencv-matrix", "   tvec: [ 1, 2, 3 ]\n   t: !!opencv-matrix"));
-    assert!(err.to_string().contains("t and tvec: both name the same thing"), "{err}");
+    let err = yaml_err(&front_with(
+        "   t: !!opencv-matrix",
+        "   tvec: [ 1, 2, 3 ]\n   t: !!opencv-matrix",
+    ));
+    assert!(
+        err.to_string()
+            .contains("t and tvec: both name the same thing"),
+        "{err}"
+    );
 
-    let err = yaml_err(&front_with("dt: d\n      data: [ -1.0000000000000001e-01, 0., 0., 0., 0. ]", "dt: d\n      data: [ -1.0000000000000001e-01, 0., 0. ]"));
+    let err = yaml_err(&front_with(
+        "dt: d\n      data: [ -1.0000000000000001e-01, 0., 0., 0., 0. ]",
+        "dt: d\n      data: [ -1.0000000000000001e-01, 0., 0. ]",
+    ));
     assert!(err.to_string().contains("rows x cols is 1x5"), "{err}");
 
-    let err = yaml_err(&front_with("   image_height: 480\n   camera_matrix", "   camera_matrix"));
+    let err = yaml_err(&front_with(
+        "   image_height: 480\n   camera_matrix",
+        "   camera_matrix",
+    ));
     assert!(err.to_string().contains("has no image_height"), "{err}");
 
     let err = yaml_err(&front_with(
@@ -170,12 +204,31 @@ fn matrix_shapes_are_checked() {
     let cam = |k: &str| {
         format!("c:\n   K: {k}\n   R: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]\n   t: [0, 0, 1]\n")
     };
-    assert!(parse_yaml(&cam("[ 800, 0, 320, 0, 800, 240, 0, 0, 1 ]"), Path::new("c")).is_ok());
-    assert!(parse_yaml(&cam("[[800, 0, 320], [0, 800, 240], [0, 0, 1]]"), Path::new("c")).is_ok());
+    assert!(
+        parse_yaml(
+            &cam("[ 800, 0, 320, 0, 800, 240, 0, 0, 1 ]"),
+            Path::new("c")
+        )
+        .is_ok()
+    );
+    assert!(
+        parse_yaml(
+            &cam("[[800, 0, 320], [0, 800, 240], [0, 0, 1]]"),
+            Path::new("c")
+        )
+        .is_ok()
+    );
     let err = yaml_err(&cam("[[800, 0, 320, 0], [800, 240, 0, 0], [1]]"));
-    assert!(err.to_string().contains("rows must be lists of numbers of one length"), "{err}");
+    assert!(
+        err.to_string()
+            .contains("rows must be lists of numbers of one length"),
+        "{err}"
+    );
     let err = yaml_err(&cam("[ 800, 0, 320, 0, 800, 240 ]"));
-    assert!(err.to_string().contains("needs 9 numbers (3x3), found 6"), "{err}");
+    assert!(
+        err.to_string().contains("needs 9 numbers (3x3), found 6"),
+        "{err}"
+    );
     let err = yaml_err(&cam("800"));
     assert!(err.to_string().contains("single value"), "{err}");
     let err = yaml_err(&cam("[[800, 0, 0], [0, 800, 0], [320, 240, 1]]"));
@@ -190,7 +243,11 @@ fn yaml_syntax_errors_name_the_line() {
         ("a: [ 1, 2,\nb: 3\n", 1, "never closed"),
         ("a: 1\na: 2\n", 2, "appears twice"),
         ("a:\n   b: 1\n  c: 2\n", 3, "indentation"),
-        ("%YAML:1.0\n---\na: 1\n---\nb: 2\n", 4, "second YAML document"),
+        (
+            "%YAML:1.0\n---\na: 1\n---\nb: 2\n",
+            4,
+            "second YAML document",
+        ),
         ("a: [ 1,, 2 ]\n", 1, "empty item"),
         ("a: &x 1\n", 1, "anchors"),
         ("just text\n", 1, "expected 'key: value'"),
@@ -209,38 +266,99 @@ fn yaml_syntax_errors_name_the_line() {
     for i in 0..200 {
         deep_map.push_str(&format!("{}k:\n", " ".repeat(i)));
     }
-    assert!(yaml_err(&deep_map).to_string().contains("nested too deeply"));
-    assert!(matches!(yaml_err("# nothing\n"), ImportError::NoCamerasIn { .. }));
-    assert!(matches!(yaml_err("a: 1\n"), ImportError::NoCamerasIn { .. }));
+    assert!(
+        yaml_err(&deep_map)
+            .to_string()
+            .contains("nested too deeply")
+    );
+    assert!(matches!(
+        yaml_err("# nothing\n"),
+        ImportError::NoCamerasIn { .. }
+    ));
+    assert!(matches!(
+        yaml_err("a: 1\n"),
+        ImportError::NoCamerasIn { .. }
+    ));
 }
 
 #[test]
 fn yaml_block_sequences_and_quotes_read() {
     let text = "list:\n   - 1\n   - [2, 3]\n   - name: \"a # b\"  # comment\n     v: 'it''s'\nsame_indent:\n- x\n- y\n";
     let root = yaml::parse(text, Path::new("s.yml")).unwrap();
-    let Value::Map(entries) = &root.value else { panic!("{root:?}") };
-    let Value::Seq(items) = &entries[0].1.value else { panic!("{root:?}") };
+    let Value::Map(entries) = &root.value else {
+        panic!("{root:?}")
+    };
+    let Value::Seq(items) = &entries[0].1.value else {
+        panic!("{root:?}")
+    };
     assert_eq!(items.len(), 3);
-    let Value::Map(m) = &items[2].value else { panic!("{items:?}") };
+    let Value::Map(m) = &items[2].value else {
+        panic!("{items:?}")
+    };
     assert_eq!(m[0].1.value, Value::Scalar("a # b".into()));
     assert_eq!(m[1].1.value, Value::Scalar("it's".into()));
-    let Value::Seq(same) = &entries[1].1.value else { panic!("{root:?}") };
+    let Value::Seq(same) = &entries[1].1.value else {
+        panic!("{root:?}")
+    };
     assert_eq!(same.len(), 2);
 }
 
 #[test]
 fn json_errors_name_camera_and_field() {
     let err = parse_json("{\"a\": ", Path::new("c.json")).unwrap_err();
-    assert!(matches!(err, ImportError::Syntax { at: At(Some(1)), .. }), "{err}");
-    let err = parse_json(&SAMPLE_JSON.replace("\"tvec\"", "\"tv\""), Path::new("c.json")).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            ImportError::Syntax {
+                at: At(Some(1)),
+                ..
+            }
+        ),
+        "{err}"
+    );
+    let err = parse_json(
+        &SAMPLE_JSON.replace("\"tvec\"", "\"tv\""),
+        Path::new("c.json"),
+    )
+    .unwrap_err();
     assert_eq!(
         err.to_string(),
         "c.json: camera 'side' has no t (or tvec, T, translation); add it"
     );
+    let err = parse_json("{\"a\": {\"K\": 1},\n \"a\": 2}", Path::new("c.json")).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            ImportError::Syntax {
+                at: At(Some(2)),
+                ..
+            }
+        ),
+        "{err}"
+    );
+    assert!(err.to_string().contains("key 'a' appears twice"), "{err}");
     let err = parse_json("[1, 2]", Path::new("c.json")).unwrap_err();
-    assert!(err.to_string().contains("top level must be a mapping"), "{err}");
-    let err = parse_json(&SAMPLE_JSON.replace("[640, 480]", "[640, 0]"), Path::new("c.json")).unwrap_err();
-    assert!(err.to_string().contains("not a positive whole number"), "{err}");
-    let err = parse_json(&SAMPLE_JSON.replace("-0.1, 0.0, 0.0, 0.0, 0.0", "-0.1, 0.0, 0.0"), Path::new("c.json")).unwrap_err();
-    assert!(err.to_string().contains("rows x cols is 1x5 but data has 3"), "{err}");
+    assert!(
+        err.to_string().contains("top level must be a mapping"),
+        "{err}"
+    );
+    let err = parse_json(
+        &SAMPLE_JSON.replace("[640, 480]", "[640, 0]"),
+        Path::new("c.json"),
+    )
+    .unwrap_err();
+    assert!(
+        err.to_string().contains("not a positive whole number"),
+        "{err}"
+    );
+    let err = parse_json(
+        &SAMPLE_JSON.replace("-0.1, 0.0, 0.0, 0.0, 0.0", "-0.1, 0.0, 0.0"),
+        Path::new("c.json"),
+    )
+    .unwrap_err();
+    assert!(
+        err.to_string()
+            .contains("rows x cols is 1x5 but data has 3"),
+        "{err}"
+    );
 }

@@ -42,7 +42,10 @@ pub fn parse(text: &str, path: &Path) -> Result<Node, ImportError> {
     let indent = parser.lines[0].indent;
     let root = parser.block(indent, 0)?;
     if let Some(line) = parser.lines.get(parser.pos) {
-        return Err(parser.error(line.no, "unexpected indentation; align it with its siblings"));
+        return Err(parser.error(
+            line.no,
+            "unexpected indentation; align it with its siblings",
+        ));
     }
     Ok(root)
 }
@@ -112,10 +115,9 @@ fn strip_comment(line: &str) -> &str {
     for (i, c) in line.char_indices() {
         match quote {
             Some(q) if c == q => quote = None,
-            Some(_) => {}
             None if c == '"' || c == '\'' => quote = Some(c),
             None if c == '#' && previous.is_whitespace() => return &line[..i],
-            None => {}
+            _ => {}
         }
         previous = c;
     }
@@ -145,7 +147,10 @@ impl<'a> Parser<'a> {
     fn block(&mut self, indent: usize, depth: usize) -> Result<Node, ImportError> {
         let line = self.lines[self.pos];
         if depth > MAX_DEPTH {
-            return Err(self.error(line.no, "nested too deeply; calibration files need 3 levels"));
+            return Err(self.error(
+                line.no,
+                "nested too deeply; calibration files need 3 levels",
+            ));
         }
         if is_item(line.text) {
             self.sequence(indent, depth)
@@ -162,7 +167,10 @@ impl<'a> Parser<'a> {
                 break;
             }
             if line.indent > indent {
-                return Err(self.error(line.no, "unexpected indentation; align it with its siblings"));
+                return Err(self.error(
+                    line.no,
+                    "unexpected indentation; align it with its siblings",
+                ));
             }
             if is_item(line.text) {
                 return Err(self.error(
@@ -231,7 +239,8 @@ impl<'a> Parser<'a> {
         let at = Some(line.no);
         if rest.is_empty() {
             let nested = self.lines.get(self.pos).copied().filter(|next| {
-                next.indent > line.indent || (next.indent == line.indent && is_item(next.text) && !is_item(line.text))
+                next.indent > line.indent
+                    || (next.indent == line.indent && is_item(next.text) && !is_item(line.text))
             });
             return match nested {
                 Some(next) => {
@@ -257,8 +266,7 @@ impl<'a> Parser<'a> {
                     text: &text,
                     pos: 0,
                 };
-                let node = flow_seq(&mut chars, at, depth)
-                    .map_err(|m| self.error(line.no, &m))?;
+                let node = flow_seq(&mut chars, at, depth).map_err(|m| self.error(line.no, &m))?;
                 if !text[chars.pos..].trim().is_empty() {
                     return Err(self.error(line.no, "text after the closing ']'"));
                 }
@@ -268,9 +276,17 @@ impl<'a> Parser<'a> {
                 line.no,
                 "flow mappings {...} are not read; write one 'key: value' per line",
             )),
-            b'|' | b'>' => Err(self.error(line.no, "block scalars (| or >) are not read; quote the text")),
-            b'&' | b'*' => Err(self.error(line.no, "anchors and aliases are not read; write the value out")),
-            _ => unquote(rest).map(|s| scalar(s, at)).map_err(|m| self.error(line.no, &m)),
+            b'|' | b'>' => Err(self.error(
+                line.no,
+                "block scalars (| or >) are not read; quote the text",
+            )),
+            b'&' | b'*' => Err(self.error(
+                line.no,
+                "anchors and aliases are not read; write the value out",
+            )),
+            _ => unquote(rest)
+                .map(|s| scalar(s, at))
+                .map_err(|m| self.error(line.no, &m)),
         }
     }
 
@@ -342,12 +358,16 @@ fn bracket_balance(text: &str) -> i64 {
     let mut quote: Option<char> = None;
     let mut balance = 0;
     for c in text.chars() {
-        match (quote, c) {
-            (Some(q), c) if c == q => quote = None,
-            (Some(_), _) => {}
-            (None, '"' | '\'') => quote = Some(c),
-            (None, '[') => balance += 1,
-            (None, ']') => balance -= 1,
+        if let Some(q) = quote {
+            if c == q {
+                quote = None;
+            }
+            continue;
+        }
+        match c {
+            '"' | '\'' => quote = Some(c),
+            '[' => balance += 1,
+            ']' => balance -= 1,
             _ => {}
         }
     }
@@ -392,7 +412,10 @@ fn flow_seq(c: &mut FlowChars<'_>, line: Option<usize>, depth: usize) -> Result<
                 let rest = &c.text[c.pos..];
                 let end = if rest.starts_with('"') || rest.starts_with('\'') {
                     let quote = rest.as_bytes()[0] as char;
-                    rest[1..].find(quote).map(|i| i + 2).ok_or("a quoted text without its closing quote")?
+                    rest[1..]
+                        .find(quote)
+                        .map(|i| i + 2)
+                        .ok_or("a quoted text without its closing quote")?
                 } else {
                     rest.find([',', ']', '[']).unwrap_or(rest.len())
                 };
