@@ -104,7 +104,7 @@ fn report(json: bool, outcome: anyhow::Result<Outcome>) -> i32 {
             outcome.exit_code
         }
         Err(e) => {
-            let message = format!("{e:#}");
+            let message = chain_text(&e);
             if json {
                 println!("{}", serde_json::json!({ "error": message }));
             } else {
@@ -115,9 +115,49 @@ fn report(json: bool, outcome: anyhow::Result<Outcome>) -> i32 {
     }
 }
 
+/// The error and its causes, "context: error: cause", leaving out a cause whose words the
+/// message before it already holds (many errors quote their source).
+fn chain_text(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        let part = cause.to_string();
+        if text.contains(&part) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&part);
+    }
+    text
+}
+
 /// What a subcommand produced: both renderings, and the exit code (non-zero on partial failure).
 pub struct Outcome {
     pub json: serde_json::Value,
     pub text: String,
     pub exit_code: i32,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("grid: {source}")]
+    struct Quoting {
+        source: std::io::Error,
+    }
+
+    #[test]
+    fn a_cause_the_message_already_quotes_is_said_once() {
+        let inner = std::io::Error::other("voxel size -1 cm is not positive");
+        let e = anyhow::Error::new(Quoting { source: inner }).context("saving p.json");
+        assert_eq!(
+            chain_text(&e),
+            "saving p.json: grid: voxel size -1 cm is not positive"
+        );
+        let plain = anyhow::anyhow!("disk full").context("writing x");
+        assert_eq!(chain_text(&plain), "writing x: disk full");
+    }
 }
