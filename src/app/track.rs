@@ -96,6 +96,9 @@ pub struct TrackPanel {
     pub job: Option<Job<Vec<TrackRun>>>,
     pub result: Option<Tracked>,
     pub error: Option<String>,
+    /// Where the parameter plot was last drawn (screen from plot coordinates), so a click's
+    /// frame can be checked.
+    pub param_plot: Option<egui_plot::PlotTransform>,
 }
 
 impl TrackPanel {
@@ -248,6 +251,7 @@ impl TrackPanel {
             return Command::None;
         };
         let mut goto = None;
+        let mut param_plot = None;
         egui::ComboBox::from_label("Parameter")
             .selected_text(PARAM_NAMES[self.param.min(PARAM_COUNT - 1)])
             .show_ui(ui, |ui| {
@@ -290,6 +294,9 @@ impl TrackPanel {
                     }
                     plot_ui.vline(VLine::new("frame", frame as f64).color(Color32::GRAY));
                 });
+            if id == "param_plot" {
+                param_plot = Some(response.transform);
+            }
             if response.response.clicked()
                 && let Some(pos) = response.response.interact_pointer_pos()
             {
@@ -347,6 +354,7 @@ impl TrackPanel {
             }
             plot(ui, "error_plot", "error vs truth (cm)", error_lines, None);
         }
+        self.param_plot = param_plot;
         goto.map_or(Command::None, Command::GoTo)
     }
 }

@@ -34,3 +34,21 @@ fn tracking_runs_both_ways_and_the_kalman_toggle_switches_the_primary_run() {
     assert_ne!(on_series, off_series, "the two runs differ somewhere");
     assert_eq!(app.track.secondary().map(|r| r.kalman), Some(true));
 }
+
+#[test]
+fn clicking_a_plot_jumps_the_timeline_to_that_frame() {
+    let mut harness = harness(&studio_dir().join("project.json"));
+    show_panel(&mut harness, Panel::Track);
+    harness.get_by_label("Run tracking").click();
+    harness.run();
+    wait_until(&mut harness, "tracking", |app: &WorkbenchApp| {
+        app.track.job.is_none() && app.track.result.is_some()
+    });
+    assert_eq!(harness.state().timeline.frame, 0);
+    let target = STUDIO_FRAMES - 3;
+    let transform = harness.state().track.param_plot.expect("the parameter plot is drawn");
+    let y = transform.bounds().center().y;
+    let pos = transform.position_from_point(&egui_plot::PlotPoint::new(target as f64, y));
+    super::common::click_at(&mut harness, pos);
+    assert_eq!(harness.state().timeline.frame, target);
+}
