@@ -98,12 +98,11 @@ fn project_file(out: &Path) -> PathBuf {
     }
 }
 
+/// `--background`/`--calibration` values: per camera files, or the one quad file.
+type Stills = (Vec<(String, PathBuf)>, Option<PathBuf>);
+
 /// Splits `--background`/`--calibration` values into per-camera files (or the one quad file).
-fn stills(
-    values: &[String],
-    what: &str,
-    quad: bool,
-) -> anyhow::Result<(Vec<(String, PathBuf)>, Option<PathBuf>)> {
+fn stills(values: &[String], what: &str, quad: bool) -> anyhow::Result<Stills> {
     let mut named = Vec::new();
     let mut single = None;
     for v in values {

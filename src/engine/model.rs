@@ -27,6 +27,11 @@ use super::voxel::{Grid, VoxelSet};
 /// A part with less than this share of its volume inside the grid cannot be judged.
 pub const MIN_INSIDE_SHARE: f64 = 0.3;
 
+/// Largest part length or radius accepted: twice the longest human upper arm (~45 cm), so any
+/// real person fits while a size typed in millimetres (300 for 30 cm) is refused; it also
+/// bounds the number of samples a part gets (a 1e9 cm arm would never finish sampling).
+pub const MAX_PART_CM: f64 = 100.0;
+
 pub const ARM_JSON: &str = include_str!("../../assets/models/arm.json");
 
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -44,7 +49,10 @@ pub enum ModelError {
         source_name: String,
         error: Box<ModelError>,
     },
-    #[error("model: {what} is {value} cm; every length and radius must be a positive number")]
+    #[error(
+        "model: {what} is {value} cm; every length and radius must be a positive number of at most {max} cm",
+        max = MAX_PART_CM
+    )]
     BadSize { what: &'static str, value: f64 },
     #[error(
         "model: the {joint} limits [{min}, {max}] deg are empty or not finite; give min <= max"
@@ -180,7 +188,7 @@ impl ArmModel {
             ("forearm radius (y)", self.forearm_radii_cm[1]),
         ];
         for (what, value) in sizes {
-            if !(value.is_finite() && value > 0.0) {
+            if !(value.is_finite() && value > 0.0 && value <= MAX_PART_CM) {
                 return Err(ModelError::BadSize { what, value });
             }
         }

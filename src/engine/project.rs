@@ -141,7 +141,9 @@ impl CameraImages {
     /// folder), or `None` when the camera has no frames.
     pub fn frame_file(&self, index: usize) -> Option<String> {
         let pattern = self.frames.as_ref()?;
-        Some(frame_path(pattern, self.first_frame + index))
+        // Saturating: a `first_frame` near usize::MAX names files that do not exist (and
+        // says so when they are opened) instead of overflowing.
+        Some(frame_path(pattern, self.first_frame.saturating_add(index)))
     }
 }
 

@@ -46,7 +46,11 @@ fn clicking_a_plot_jumps_the_timeline_to_that_frame() {
     });
     assert_eq!(harness.state().timeline.frame, 0);
     let target = STUDIO_FRAMES - 3;
-    let transform = harness.state().track.param_plot.expect("the parameter plot is drawn");
+    let transform = harness
+        .state()
+        .track
+        .param_plot
+        .expect("the parameter plot is drawn");
     let y = transform.bounds().center().y;
     let pos = transform.position_from_point(&egui_plot::PlotPoint::new(target as f64, y));
     super::common::click_at(&mut harness, pos);

@@ -541,5 +541,10 @@ mod generate {
             &scenes.join("frame_pattern_too_wide/background.png"),
             &background,
         );
+        write(
+            &scenes.join("first_frame_overflow/background.png"),
+            &background,
+        );
+        write(&scenes.join("frame_count_huge/frame_00.png"), &person);
     }
 }

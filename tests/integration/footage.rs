@@ -253,7 +253,8 @@ fn a_video_is_decoded_once_into_the_frame_cache() {
     std::fs::create_dir_all(&frames).unwrap();
     let picture = |n: u32| {
         image::RgbImage::from_fn(64, 48, |x, y| {
-            let inside = (x as i64 - 4 * n as i64).abs() < 8 && (y as i64 - 24).abs() < 8;
+            let inside =
+                (i64::from(x) - 4 * i64::from(n)).abs() < 8 && (i64::from(y) - 24).abs() < 8;
             if inside {
                 image::Rgb([230, 40, 40])
             } else {

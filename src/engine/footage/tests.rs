@@ -136,7 +136,7 @@ fn quadrants_tile_the_frame_less_the_border() {
 /// A quad frame whose quadrant q is filled with value 40 * (q + 1) + n.
 fn quad_frame(w: u32, h: u32, n: u8) -> RgbImage {
     RgbImage::from_fn(w, h, |x, y| {
-        let q = (x >= w / 2) as u8 + 2 * (y >= h / 2) as u8;
+        let q = u8::from(x >= w / 2) + 2 * u8::from(y >= h / 2);
         let v = 40 * (q + 1) + n;
         Rgb([v, v, v])
     })

@@ -217,9 +217,10 @@ impl<'a> CameraTable<'a> {
             return Ok(r);
         }
         let v = self.numbers("rotation", value, &[3])?;
-        Ok(foreign::rotation_from_rodrigues(
-            &Vector3::from_column_slice(&v),
-        ))
+        let r = foreign::rotation_from_rodrigues(&Vector3::from_column_slice(&v));
+        // A huge vector overflows to NaN.
+        foreign::check_rotation(&r).map_err(|p| self.bad("rotation", value, p))?;
+        Ok(r)
     }
 
     fn camera(&self) -> Result<ForeignCamera, ImportError> {

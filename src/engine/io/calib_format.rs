@@ -40,6 +40,10 @@ pub use export::{ExportError, ExportReport, export};
 /// Largest pixel shift that dropping a term may cause without a word: a tenth of a pixel,
 /// well under the half-pixel accuracy of clicked calibration points.
 pub const NEGLIGIBLE_SHIFT_PX: f64 = 0.1;
+/// Camera spreads (largest distance between two imported camera centres) outside this range
+/// are worth a warning: a wrong `unit` scales the world by 10 to 1000, which makes a room-sized
+/// rig (1-20 m) look like a few centimetres or a few kilometres.
+pub const PLAUSIBLE_SPREAD_CM: [f64; 2] = [10.0, 10_000.0];
 
 /// A calibration file format.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -175,6 +179,7 @@ pub fn import_into(
         warnings: Vec::new(),
     };
     let mut updates = Vec::new();
+    let mut centres = Vec::new();
     for cam in &incoming {
         let Some(index) = project.cameras.iter().position(|c| c.name == cam.name) else {
             report.not_in_project.push(cam.name.clone());
@@ -208,6 +213,7 @@ pub fn import_into(
                 format.name()
             ));
         }
+        centres.push(camera.center_in_world());
         updates.push((index, matrix_to_rows(camera.image_from_world()), distortion));
     }
     if updates.is_empty() {
@@ -217,6 +223,9 @@ pub fn import_into(
             in_file: names(incoming.iter().map(|c| c.name.as_str()).collect()),
             in_project: names(project.cameras.iter().map(|c| c.name.as_str()).collect()),
         });
+    }
+    if let Some(w) = spread_warning(&centres, options.unit) {
+        report.warnings.push(w);
     }
     updates.sort_by_key(|u| u.0);
     for (index, rows, distortion) in updates {
@@ -240,6 +249,21 @@ pub fn import_into(
         }
     }
     Ok(report)
+}
+
+/// A warning when the cameras' spread suggests the wrong unit (see [`PLAUSIBLE_SPREAD_CM`]).
+fn spread_warning(centres: &[glam::DVec3], unit: WorldUnit) -> Option<String> {
+    let spread_cm = centres
+        .iter()
+        .flat_map(|a| centres.iter().map(move |b| a.distance(*b)))
+        .fold(0.0, f64::max);
+    let [low, high] = PLAUSIBLE_SPREAD_CM;
+    (centres.len() >= 2 && !(low..=high).contains(&spread_cm)).then(|| {
+        format!(
+            "the cameras are up to {spread_cm:.3} cm apart with the file read in {}; if the rig is not that size, import again with the right --unit",
+            unit.symbol()
+        )
+    })
 }
 
 /// Refuses (or, `lossy`, warns about) OpenCV terms that move pixels beyond the negligible.

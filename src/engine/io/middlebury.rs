@@ -5,7 +5,8 @@
 //! r13 r21 r22 r23 r31 r32 r33 t1 t2 t3`, with `P = K [R | t]`, world in metres, pixel origin
 //! top-left. [`import_dir`] turns it into a project (world in cm, one camera per image, named
 //! after the image's file stem). `<name>_good_silhouette_images.txt`, when present, lists the
-//! images whose silhouettes the authors found reliable ([`good_silhouettes`]).
+//! images whose silhouettes the authors found reliable ([`good_silhouettes`]). [`write_par`]
+//! writes cameras back in the same layout (used by `calib export --format middlebury`).
 //!
 //! Silhouettes are not part of the data; the README gives a recipe for its black background,
 //! which [`silhouette`] follows: threshold the colour at 0.19 of full scale, dilate by 10 px,

@@ -190,7 +190,7 @@ pub fn write_yaml(cameras: &[ForeignCamera]) -> String {
             let _ = writeln!(out, "   image_width: {w}\n   image_height: {h}");
         }
         for (key, rows, cols, data) in matrices(cam) {
-            let data: Vec<String> = data.iter().map(|v| format!("{v:.16e}")).collect();
+            let data: Vec<String> = data.iter().map(|v| opencv_real(*v)).collect();
             let _ = writeln!(
                 out,
                 "   {key}: !!opencv-matrix\n      rows: {rows}\n      cols: {cols}\n      dt: d\n      data: [ {} ]",
@@ -223,6 +223,27 @@ pub fn write_json(cameras: &[ForeignCamera]) -> String {
     }
     out.push_str("}\n");
     out
+}
+
+/// A double as cv::FileStorage writes it: `%.16e` (17 significant digits, enough to read back
+/// the same f64) with a signed two-digit exponent, and `0.` for zero.
+fn opencv_real(v: f64) -> String {
+    if v == 0.0 {
+        return if v.is_sign_negative() {
+            "-0.".into()
+        } else {
+            "0.".into()
+        };
+    }
+    let text = format!("{v:.16e}");
+    match text.split_once('e') {
+        Some((mantissa, exp)) => {
+            let exp: i32 = exp.parse().unwrap_or(0);
+            let sign = if exp < 0 { '-' } else { '+' };
+            format!("{mantissa}e{sign}{:02}", exp.abs())
+        }
+        None => text,
+    }
 }
 
 /// The matrices written per camera: key, rows, cols, row-major data.

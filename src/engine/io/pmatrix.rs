@@ -4,6 +4,7 @@
 //!
 //! The image size comes from the camera's image header when an image is given, else from the
 //! caller; the world unit is the caller's ([`WorldUnit`]), rescaled to voxarm's centimetres.
+//! [`write_matrix`] writes one back (used by `calib export --format pmatrix`).
 
 use std::path::{Path, PathBuf};
 
@@ -140,6 +141,16 @@ mod tests {
         assert_eq!(m[(2, 3)], 2000.0);
         let one_line = "800 0 320 640000 0 800 240 480000 0 0 1 2000";
         assert_eq!(parse_matrix(one_line, Path::new("f")).unwrap().0, m);
+    }
+
+    #[test]
+    fn written_matrices_read_back_exactly() {
+        let (m, _) = parse_matrix(P, Path::new("front.txt")).unwrap();
+        let m = m * (1.0 / 3.0);
+        let (back, line) =
+            parse_matrix(&write_matrix(&m, WorldUnit::Millimetre), Path::new("w")).unwrap();
+        assert_eq!(back, m);
+        assert_eq!(line, 2, "after the comment line");
     }
 
     #[test]

@@ -242,6 +242,26 @@ fn unmodelled_distortion_is_refused_unless_lossy_and_a_negligible_one_passes() {
 }
 
 #[test]
+fn a_rig_of_implausible_size_warns_about_the_unit() {
+    // Pose2Sim writes metres; read as the default mm the rig is 4 mm wide.
+    let s = Scratch::new("unit");
+    let text = std::fs::read_to_string(samples().join("two_cameras.toml")).unwrap();
+    let metres = s.0.join("pose2sim.toml");
+    std::fs::write(&metres, text.replace("1000.0, 3000.0", "1.0, 3.0")).unwrap();
+    let mut options = CalibOptions::for_format(CalibFormat::Anipose);
+    let mut project = two_cameras();
+    let report = import_into(&mut project, &metres, CalibFormat::Anipose, &options).unwrap();
+    assert!(
+        report.warnings[0].contains("--unit"),
+        "{:?}",
+        report.warnings
+    );
+    options.unit = WorldUnit::Metre;
+    let report = import_into(&mut project, &metres, CalibFormat::Anipose, &options).unwrap();
+    assert!(report.warnings.is_empty(), "{:?}", report.warnings);
+}
+
+#[test]
 fn importing_a_format_without_distortion_resets_it_with_a_warning() {
     let mut project = two_cameras();
     project.cameras[0].distortion = RadialDistortion { k1: -0.2, k2: 0.0 };

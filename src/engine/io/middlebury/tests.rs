@@ -214,3 +214,18 @@ fn the_recipe_thresholds_then_closes_with_a_net_growth() {
         "max channel 0.47"
     );
 }
+
+#[test]
+fn written_par_files_read_back_exactly() {
+    let text = format!(
+        "2\n{}\n{}\n",
+        par_line("a.png", 0.0),
+        par_line("b.png", 0.05)
+    );
+    let cams = parse_par(&text, Path::new("x_par.txt")).unwrap();
+    let mut odd = cams.clone();
+    odd[1].k[(0, 1)] = 1.0 / 3.0; // a value that needs all 17 digits
+    odd[1].camera_from_world_translation_m.x = -1e-12;
+    let back = parse_par(&write_par(&odd), Path::new("y_par.txt")).unwrap();
+    assert_eq!(back, odd);
+}

@@ -328,9 +328,10 @@ impl<'a> Fields<'a> {
             Some((key, node)) => {
                 let n = self.numbers(key, node)?;
                 let v = n.vector(Some(3)).map_err(|p| self.bad(key, node, p))?;
-                Some(foreign::rotation_from_rodrigues(
-                    &Vector3::from_column_slice(v),
-                ))
+                let r = foreign::rotation_from_rodrigues(&Vector3::from_column_slice(v));
+                // A huge vector overflows to NaN.
+                foreign::check_rotation(&r).map_err(|p| self.bad(key, node, p))?;
+                Some(r)
             }
             None => None,
         };

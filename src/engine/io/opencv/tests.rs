@@ -101,6 +101,19 @@ fn written_files_read_back_exactly_in_both_syntaxes() {
 }
 
 #[test]
+fn reals_are_written_as_filestorage_does_and_read_back() {
+    for (v, text) in [
+        (800.0, "8.0000000000000000e+02"),
+        (-1.5625e-2, "-1.5625000000000000e-02"),
+        (0.0, "0."),
+        (1e300, "1.0000000000000001e+300"),
+    ] {
+        assert_eq!(opencv_real(v), text);
+        assert_eq!(text.parse::<f64>(), Ok(v));
+    }
+}
+
+#[test]
 fn yaml_keys_follow_filestorage() {
     assert!(is_yaml_key("cam_01"));
     assert!(is_yaml_key("left-2"));
