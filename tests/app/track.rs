@@ -5,8 +5,8 @@ use voxarm::app::{Panel, WorkbenchApp};
 
 use super::common::{STUDIO_FRAMES, harness, show_panel, studio_dir, wait_until};
 
-#[test]
-fn tracking_runs_both_ways_and_the_kalman_toggle_switches_the_primary_run() {
+/// The Track panel on the shared studio project, after "Run tracking" has finished.
+fn tracked() -> egui_kittest::Harness<'static, WorkbenchApp> {
     let mut harness = harness(&studio_dir().join("project.json"));
     show_panel(&mut harness, Panel::Track);
     harness.get_by_label("Run tracking").click();
@@ -14,6 +14,12 @@ fn tracking_runs_both_ways_and_the_kalman_toggle_switches_the_primary_run() {
     wait_until(&mut harness, "tracking", |app: &WorkbenchApp| {
         app.track.job.is_none() && (app.track.result.is_some() || app.track.error.is_some())
     });
+    harness
+}
+
+#[test]
+fn tracking_runs_both_ways_and_the_kalman_toggle_switches_the_primary_run() {
+    let mut harness = tracked();
     let app = harness.state();
     assert!(app.track.error.is_none(), "{:?}", app.track.error);
     let runs = &app.track.result.as_ref().expect("tracked").runs;
@@ -37,13 +43,7 @@ fn tracking_runs_both_ways_and_the_kalman_toggle_switches_the_primary_run() {
 
 #[test]
 fn clicking_a_plot_jumps_the_timeline_to_that_frame() {
-    let mut harness = harness(&studio_dir().join("project.json"));
-    show_panel(&mut harness, Panel::Track);
-    harness.get_by_label("Run tracking").click();
-    harness.run();
-    wait_until(&mut harness, "tracking", |app: &WorkbenchApp| {
-        app.track.job.is_none() && app.track.result.is_some()
-    });
+    let mut harness = tracked();
     assert_eq!(harness.state().timeline.frame, 0);
     let target = STUDIO_FRAMES - 3;
     let transform = harness
