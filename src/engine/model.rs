@@ -287,10 +287,15 @@ impl ArmModel {
 
     /// Sample points of a part in its own frame: a lattice at `spacing_cm` filling the
     /// elliptic cylinder (axis along -z from the joint).
+    /// The lattice is never finer than [`MAX_PART_SAMPLES`] points allow: sampling below the
+    /// grid's resolution of a tiny voxel adds cost, not information about the share.
     pub fn part_samples(&self, part: Part, spacing_cm: f64) -> Vec<DVec3> {
         let [a, b] = self.radii_cm(part);
         let length = self.length_cm(part);
-        let s = spacing_cm.max(1e-3);
+        let volume_cm3 = std::f64::consts::PI * a * b * length;
+        let s = spacing_cm
+            .max(1e-3)
+            .max((volume_cm3 / MAX_PART_SAMPLES as f64).cbrt());
         let (na, nb, nl) = (
             (a / s).ceil() as i64,
             (b / s).ceil() as i64,
@@ -314,6 +319,10 @@ impl ArmModel {
         out
     }
 }
+
+/// Samples of one part at most (24 MB of points); the default upper arm reaches it only at
+/// voxels under ~1.3 mm.
+pub const MAX_PART_SAMPLES: usize = 1_000_000;
 
 /// Scores poses against one carved volume: eq. 6 per part.
 pub struct MatchScorer<'a> {
@@ -417,6 +426,16 @@ mod tests {
             m.check_pose(&pose),
             Err(ModelError::OutsideLimits { .. })
         ));
+    }
+
+    #[test]
+    fn a_tiny_voxel_does_not_explode_the_samples() {
+        let m = ArmModel::default();
+        for part in Part::ALL {
+            let n = m.part_samples(part, 1e-6).len();
+            // The lattice count of an ellipse exceeds area / s^2 by its boundary cells.
+            assert!(n <= 2 * MAX_PART_SAMPLES, "{part:?}: {n}");
+        }
     }
 
     #[test]
