@@ -118,12 +118,7 @@ impl NewProjectWindow {
         if out.is_empty() {
             return Err("choose where the project goes (a folder or a .json file)".into());
         }
-        let out = Path::new(out);
-        let project_path = if out.extension().is_some_and(|e| e == "json") {
-            out.to_path_buf()
-        } else {
-            out.join("project.json")
-        };
+        let project_path = footage::project_file(Path::new(out));
         let fps = match self.fps.trim() {
             "" => None,
             t => match t.parse::<f64>() {

@@ -9,14 +9,14 @@
 //! "notes"}`.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 
 use anyhow::Context;
 use serde_json::json;
 
 use super::Outcome;
-use crate::engine::footage::{self, CameraSource, NewProject, QuadLayout};
+use crate::engine::footage::{self, CameraSource, NewProject, QuadLayout, project_file};
 
 #[derive(Debug, clap::Args)]
 #[command(about = "Make a project from folders of frames, videos or quad-split footage")]
@@ -87,15 +87,6 @@ fn parse_quad_cameras(s: &str) -> Result<QuadCameras, String> {
         }
     }
     Ok(QuadCameras(out))
-}
-
-/// The project file `--out` names.
-fn project_file(out: &Path) -> PathBuf {
-    if out.extension().is_some_and(|e| e == "json") {
-        out.to_path_buf()
-    } else {
-        out.join("project.json")
-    }
 }
 
 /// `--background`/`--calibration` values: per camera files, or the one quad file.
@@ -238,6 +229,8 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
 
 #[cfg(test)]
 mod tests {
+    use std::path::Path;
+
     use super::*;
 
     #[test]

@@ -105,3 +105,18 @@ pub fn click_at(harness: &mut Harness<'_, WorkbenchApp>, pos: egui::Pos2) {
     }
     harness.run();
 }
+
+/// kittest's wgpu renderer, or `None` (after printing why) when there is no adapter and the
+/// run does not require one (`REQUIRE_GPU_TESTS=1` makes a missing adapter a failure).
+pub fn gpu_renderer() -> Option<egui_kittest::wgpu::WgpuTestRenderer> {
+    // kittest panics when it finds no adapter; that panic is the "no GPU" answer.
+    let Ok(renderer) = std::panic::catch_unwind(egui_kittest::wgpu::WgpuTestRenderer::new) else {
+        assert!(
+            std::env::var("REQUIRE_GPU_TESTS").as_deref() != Ok("1"),
+            "REQUIRE_GPU_TESTS=1 but there is no wgpu adapter"
+        );
+        println!("SKIPPED: no wgpu adapter");
+        return None;
+    };
+    Some(renderer)
+}

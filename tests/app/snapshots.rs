@@ -5,7 +5,6 @@
 //! `SKIPPED: no wgpu adapter` and pass, unless `REQUIRE_GPU_TESTS=1` (CI installs the software
 //! Vulkan driver and sets it).
 
-use egui_kittest::wgpu::WgpuTestRenderer;
 use egui_kittest::{Harness, SnapshotOptions};
 use voxarm::app::files::Recent;
 use voxarm::app::viewport::Viewport;
@@ -19,15 +18,7 @@ use super::common::{project_copy, show_panel, wait_for_frame, wait_until};
 const TIMING_TEXT_SLACK_PX: usize = 2500;
 
 fn gpu_harness(panel: Panel) -> Option<Harness<'static, WorkbenchApp>> {
-    // kittest panics when it finds no adapter; that panic is the "no GPU" answer.
-    let Ok(renderer) = std::panic::catch_unwind(WgpuTestRenderer::new) else {
-        assert!(
-            std::env::var("REQUIRE_GPU_TESTS").as_deref() != Ok("1"),
-            "REQUIRE_GPU_TESTS=1 but there is no wgpu adapter"
-        );
-        println!("SKIPPED: no wgpu adapter");
-        return None;
-    };
+    let renderer = super::common::gpu_renderer()?;
     // Its own copy, so no other test's edit or autosave shows.
     let path = project_copy(&format!("project_snapshot_{}", panel.name()));
     let mut harness = Harness::builder()

@@ -10,7 +10,6 @@ use std::sync::Arc;
 use egui::{Modifiers, PointerButton, Pos2};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use egui_kittest::wgpu::WgpuTestRenderer;
 use image::RgbaImage;
 use voxarm::app::viewport::{Line, Scene, UNAVAILABLE_NO_ADAPTER, Viewport, VoxelInstance, rgba};
 
@@ -137,15 +136,7 @@ impl eframe::App for ViewApp {
 /// A wgpu harness, or None (after printing why) when there is no adapter and the run does
 /// not require one.
 fn gpu_harness() -> Option<Harness<'static, ViewApp>> {
-    // kittest panics when it finds no adapter; that panic is the "no GPU" answer.
-    let Ok(renderer) = std::panic::catch_unwind(WgpuTestRenderer::new) else {
-        assert!(
-            std::env::var("REQUIRE_GPU_TESTS").as_deref() != Ok("1"),
-            "REQUIRE_GPU_TESTS=1 but there is no wgpu adapter"
-        );
-        println!("SKIPPED: no wgpu adapter");
-        return None;
-    };
+    let renderer = super::common::gpu_renderer()?;
     let mut harness = Harness::builder()
         .with_size([640.0, 480.0])
         .with_step_dt(STEP_SECS)

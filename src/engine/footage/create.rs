@@ -10,7 +10,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::video::{self, is_video};
 use super::{
-    FootageError, FrameSequence, IMAGE_EXTENSIONS, common_frames, frame_size, scan_folder,
+    FootageError, FrameSequence, IMAGE_EXTENSIONS, common_frames, frame_size, is_image_name,
+    scan_folder,
 };
 use crate::engine::io::stored_image_path;
 use crate::engine::project::{CameraImages, Project, ProjectCamera};
@@ -137,11 +138,7 @@ fn sequence_of(
         )?;
         return Ok((decoded.frames, decoded.fps));
     }
-    let is_image = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| IMAGE_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()));
-    if is_image {
+    if is_image_name(&path.to_string_lossy()) {
         return Ok((FrameSequence::single(path), None));
     }
     Err(FootageError::UnknownSource {
@@ -282,7 +279,7 @@ pub fn create(
         sizes.push(frame_size(name, seq, common.first, common.count)?);
     }
     let cameras = if let Some(quad) = &spec.quad {
-        quad_cameras(quad, &sequences[0].1, sizes[0], project_path)?
+        quad_cameras(quad, &sequences[0].1, sizes[0], common.first, project_path)?
     } else {
         let mut cameras = Vec::new();
         for ((cam, (_, seq)), size) in spec.cameras.iter().zip(&sequences).zip(&sizes) {
@@ -301,7 +298,7 @@ pub fn create(
                     background: still("background", &cam.background)?,
                     calibration: still("calibration", &cam.calibration)?,
                     frames: Some(stored_pattern(&cam.name, &seq.pattern, project_path)?),
-                    first_frame: 0,
+                    first_frame: common.first,
                     region_px: None,
                 },
                 silhouette: Default::default(),
@@ -309,9 +306,7 @@ pub fn create(
         }
         cameras
     };
-    let mut cameras = cameras;
-    for cam in &mut cameras {
-        cam.images.first_frame = common.first;
+    for cam in &cameras {
         if cam.images.background.is_none() {
             notes.push(format!(
                 "camera '{}' has no background image: voxarm uses the per-pixel median of frames spread over the sequence (fine when the person moves; give a background shot otherwise)",
@@ -354,6 +349,7 @@ fn quad_cameras(
     quad: &QuadLayout,
     seq: &FrameSequence,
     size: [u32; 2],
+    first_frame: usize,
     project_path: &Path,
 ) -> Result<Vec<ProjectCamera>, FootageError> {
     let frames = stored_pattern("quad", &seq.pattern, project_path)?;
@@ -383,7 +379,7 @@ fn quad_cameras(
                 background: background.clone(),
                 calibration: calibration.clone(),
                 frames: Some(frames.clone()),
-                first_frame: 0,
+                first_frame,
                 region_px: Some(region),
             },
             silhouette: Default::default(),

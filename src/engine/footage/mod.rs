@@ -154,7 +154,16 @@ fn split_number(name: &str) -> Option<(&str, &str, &str)> {
     Some((&name[..start], &name[start..end], &name[end..]))
 }
 
-fn is_image_name(name: &str) -> bool {
+/// The project file an output path names: a `.json` file as is, a folder's `project.json`.
+pub fn project_file(out: &Path) -> PathBuf {
+    if out.extension().is_some_and(|e| e == "json") {
+        out.to_path_buf()
+    } else {
+        out.join("project.json")
+    }
+}
+
+pub(crate) fn is_image_name(name: &str) -> bool {
     Path::new(name)
         .extension()
         .and_then(|e| e.to_str())
