@@ -15,6 +15,7 @@ pub mod calib;
 pub mod camera;
 pub mod carve;
 pub mod export;
+pub mod fault;
 pub mod filter;
 pub mod fit;
 pub mod footage;

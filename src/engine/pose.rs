@@ -137,21 +137,106 @@ pub fn forearm_rotation(side: Side, angles: &ArmAngles) -> DMat3 {
 /// Direction of a segment whose rest direction is straight down.
 pub const SEGMENT_REST_DIR: DVec3 = DVec3::new(0.0, 0.0, -1.0);
 
-/// Where the torso stands: position of its origin (the waist) and yaw about world Z.
+/// Names of the torso's 6 tracked parameters ([`TorsoPlacement::params`]): position of the
+/// waist (cm), yaw, forward and sideways lean (deg).
+pub const TORSO_PARAM_NAMES: [&str; TORSO_PARAM_COUNT] = [
+    "torso_x",
+    "torso_y",
+    "torso_z",
+    "torso_yaw",
+    "torso_lean_forward",
+    "torso_lean_side",
+];
+pub const TORSO_PARAM_COUNT: usize = 6;
+
+/// Where the torso stands and how it leans: the waist's position, the yaw about world Z, the
+/// forward lean (the torso's up axis tips towards its front, +X) and the sideways lean
+/// (towards its own left, +Y), pivoting at the waist:
+/// `world_from_torso = Rz(yaw) * Ry(lean_forward) * Rx(-lean_side)`.
+/// `shoulder_offset_cm` moves each shoulder (left, right) in the torso frame away from the
+/// skeleton's rest position, as the clavicles do (x forward = protraction, z = elevation); the
+/// studio fills it from mocap, the paper's rigid torso keeps it 0.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TorsoPlacement {
     pub position_cm: [f64; 3],
     pub yaw_deg: f64,
+    #[serde(default)]
+    pub lean_forward_deg: f64,
+    #[serde(default)]
+    pub lean_side_deg: f64,
+    #[serde(default)]
+    pub shoulder_offset_cm: [[f64; 3]; 2],
 }
 
 impl TorsoPlacement {
+    /// Standing upright at `position_cm`, turned by `yaw_deg`.
+    pub fn upright(position_cm: [f64; 3], yaw_deg: f64) -> Self {
+        Self {
+            position_cm,
+            yaw_deg,
+            ..Self::default()
+        }
+    }
+
     pub fn world_from_torso_rotation(&self) -> DMat3 {
         DMat3::from_rotation_z(self.yaw_deg.to_radians())
+            * DMat3::from_rotation_y(self.lean_forward_deg.to_radians())
+            * DMat3::from_rotation_x(-self.lean_side_deg.to_radians())
     }
 
     pub fn point_in_world(&self, point_in_torso: DVec3) -> DVec3 {
         DVec3::from(self.position_cm) + self.world_from_torso_rotation() * point_in_torso
+    }
+
+    /// The 6 tracked parameters in [`TORSO_PARAM_NAMES`] order.
+    pub fn params(&self) -> [f64; TORSO_PARAM_COUNT] {
+        let [x, y, z] = self.position_cm;
+        [
+            x,
+            y,
+            z,
+            self.yaw_deg,
+            self.lean_forward_deg,
+            self.lean_side_deg,
+        ]
+    }
+
+    /// This placement with the 6 tracked parameters replaced (shoulder offsets kept).
+    #[must_use]
+    pub fn with_params(&self, p: &[f64; TORSO_PARAM_COUNT]) -> Self {
+        Self {
+            position_cm: [p[0], p[1], p[2]],
+            yaw_deg: p[3],
+            lean_forward_deg: p[4],
+            lean_side_deg: p[5],
+            shoulder_offset_cm: self.shoulder_offset_cm,
+        }
+    }
+
+    /// The placement whose rotation is `world_from_torso` (yaw, forward and sideways lean as
+    /// Z-Y-X Euler angles; `previous_yaw_deg` picks the turn of the yaw nearest to it).
+    pub fn from_rotation(
+        position_cm: [f64; 3],
+        world_from_torso: DMat3,
+        previous_yaw_deg: f64,
+    ) -> Self {
+        let (z, y, x) = world_from_torso.to_euler(glam::EulerRot::ZYX);
+        let yaw = z.to_degrees();
+        Self {
+            position_cm,
+            yaw_deg: yaw + 360.0 * ((previous_yaw_deg - yaw) / 360.0).round(),
+            lean_forward_deg: y.to_degrees(),
+            lean_side_deg: -x.to_degrees(),
+            shoulder_offset_cm: [[0.0; 3]; 2],
+        }
+    }
+
+    /// Where a shoulder sits in the torso frame: the skeleton's rest position plus this
+    /// placement's offset for that side.
+    pub fn shoulder_in_torso(&self, skeleton: &ArmSkeleton, side: Side) -> DVec3 {
+        let i = usize::from(side == Side::Right);
+        skeleton.shoulder_in_torso(side) + DVec3::from(self.shoulder_offset_cm[i])
     }
 }
 
@@ -204,7 +289,7 @@ pub fn arm_in_world(
     let world_from_torso = placement.world_from_torso_rotation();
     let upper = world_from_torso * shoulder_rotation(side, &angles);
     let fore = world_from_torso * forearm_rotation(side, &angles);
-    let shoulder = placement.point_in_world(skeleton.shoulder_in_torso(side));
+    let shoulder = placement.point_in_world(placement.shoulder_in_torso(skeleton, side));
     let elbow = shoulder + upper * SEGMENT_REST_DIR * skeleton.upper_arm_cm;
     let wrist = elbow + fore * SEGMENT_REST_DIR * skeleton.forearm_cm;
     ArmInWorld {
@@ -311,11 +396,39 @@ mod tests {
     }
 
     #[test]
+    fn lean_conventions_and_euler_round_trip() {
+        let lean = |f, s| TorsoPlacement {
+            lean_forward_deg: f,
+            lean_side_deg: s,
+            ..TorsoPlacement::default()
+        };
+        let up = |p: TorsoPlacement| p.world_from_torso_rotation() * DVec3::Z;
+        assert!(up(lean(30.0, 0.0)).x > 0.49);
+        assert!(up(lean(0.0, 30.0)).y > 0.49);
+        let p = TorsoPlacement {
+            position_cm: [1.0, 2.0, 3.0],
+            yaw_deg: 400.0,
+            lean_forward_deg: 25.0,
+            lean_side_deg: -15.0,
+            shoulder_offset_cm: [[0.0; 3]; 2],
+        };
+        let back =
+            TorsoPlacement::from_rotation(p.position_cm, p.world_from_torso_rotation(), 390.0);
+        assert_relative_eq!(back.yaw_deg, 400.0, epsilon = 1e-9);
+        assert_relative_eq!(back.lean_forward_deg, 25.0, epsilon = 1e-9);
+        assert_relative_eq!(back.lean_side_deg, -15.0, epsilon = 1e-9);
+        assert_eq!(p.with_params(&p.params()), p);
+    }
+
+    #[test]
     fn forward_kinematics_keeps_bone_lengths() {
         let skeleton = ArmSkeleton::default();
         let placement = TorsoPlacement {
             position_cm: [5.0, -3.0, 1.0],
             yaw_deg: 30.0,
+            lean_forward_deg: 20.0,
+            lean_side_deg: -10.0,
+            shoulder_offset_cm: [[1.0, 0.0, 2.0], [-1.0, 0.0, 1.0]],
         };
         let params = [40.0, 20.0, 10.0, 80.0, 100.0, 5.0, -20.0, 30.0];
         for side in Side::BOTH {

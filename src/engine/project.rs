@@ -436,10 +436,7 @@ impl Project {
         self.model.clamp(&mut params_deg);
         InitialPose {
             frame,
-            placement: TorsoPlacement {
-                position_cm: [centre(0), centre(1), g.origin_cm[2] + 20.0],
-                yaw_deg: 0.0,
-            },
+            placement: TorsoPlacement::upright([centre(0), centre(1), g.origin_cm[2] + 20.0], 0.0),
             params_deg,
         }
     }

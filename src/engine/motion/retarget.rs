@@ -325,10 +325,7 @@ pub fn retarget_bvh(
             yaw_deg = unwrap_deg(turned, yaw_deg);
         }
         let d = (view.hips - first.hips) * cm_per_unit;
-        let placement = TorsoPlacement {
-            position_cm: [d.dot(world_x), d.dot(world_y), d.y],
-            yaw_deg,
-        };
+        let placement = TorsoPlacement::upright([d.dot(world_x), d.dot(world_y), d.y], yaw_deg);
         frames.push(MotionFrame {
             params_deg,
             placement,

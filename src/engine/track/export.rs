@@ -165,10 +165,7 @@ mod tests {
     #[test]
     fn bvh_export_reads_back_to_the_same_joints() {
         let model = ArmModel::default();
-        let placement = TorsoPlacement {
-            position_cm: [3.0, -2.0, 1.0],
-            yaw_deg: 20.0,
-        };
+        let placement = TorsoPlacement::upright([3.0, -2.0, 1.0], 20.0);
         let poses = [
             [10.0, 20.0, -30.0, 45.0, 80.0, 10.0, 25.0, 90.0],
             [120.0, -10.0, 40.0, 5.0, -20.0, 60.0, -45.0, 130.0],
@@ -186,6 +183,7 @@ mod tests {
                 low_match: false,
                 used_prediction: false,
                 joints_cm: super::super::joints_of(&model, &placement, p),
+                faults: Vec::new(),
             })
             .collect();
         let run = TrackRun {

@@ -13,6 +13,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use super::fault::Fault;
 use super::filter::{FilterError, PoseFilter, PoseFilterConfig};
 use super::fit::{self, FitConfig, FitResult};
 use super::model::{ArmModel, MatchScorer};
@@ -59,6 +60,8 @@ pub struct TrackFrame {
     pub used_prediction: bool,
     /// Shoulder, elbow, wrist per side (world cm) of `params_deg`.
     pub joints_cm: [[[f64; 3]; 3]; 2],
+    /// Cameras left out of this frame, and why (empty on a clean frame).
+    pub faults: Vec<Fault>,
 }
 
 /// One run over the sequence.
@@ -158,6 +161,7 @@ impl Runner {
             low_match: fit.low_match,
             used_prediction,
             joints_cm: joints_of(model, placement, &params),
+            faults: Vec::new(),
         });
     }
 }
@@ -239,6 +243,7 @@ pub fn track(
                     low_match: first.low_match,
                     used_prediction: false,
                     joints_cm: joints_of(model, &initial.placement, &initial.params_deg),
+                    faults: Vec::new(),
                 });
                 continue;
             }
