@@ -1,5 +1,7 @@
 //! `voxarm track PROJECT`: silhouettes -> carve -> fit -> filter over the whole sequence, with
 //! the Kalman filter on, off or both; compared with `truth.json` when the project has one.
+//! Frames with a camera left out ([`crate::engine::fault`]) are counted: `fault_frames` and
+//! `faults` (per kind) in `--json`.
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -9,6 +11,7 @@ use anyhow::Context;
 use serde_json::json;
 
 use super::Outcome;
+use crate::engine::fault::FaultTally;
 use crate::engine::fsutil;
 use crate::engine::pipeline::FramePipeline;
 use crate::engine::project::Project;
@@ -167,8 +170,23 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         }
         runs_json.push(entry);
     }
+    // Every run carves the same volumes, so the first run's faults are every run's.
+    let tally = FaultTally::of(
+        runs.first()
+            .into_iter()
+            .flat_map(|r| &r.frames)
+            .map(|f| f.faults.as_slice()),
+    );
+    if !tally.is_empty() {
+        text += &format!("{}; those cameras were left out\n", tally.summary());
+    }
     Ok(Outcome {
-        json: json!({ "runs": runs_json, "shared_low_match_frames": shared }),
+        json: json!({
+            "runs": runs_json,
+            "shared_low_match_frames": shared,
+            "fault_frames": tally.frames,
+            "faults": tally.by_kind,
+        }),
         text,
         exit_code: 0,
     })

@@ -6,7 +6,9 @@
 //! [`OutsidePolicy`]: by default that camera has no say ("every camera that sees it"). A voxel
 //! seen by fewer than `min_views` cameras is never kept: one view alone says nothing about
 //! depth, so without this rule the part of the grid only one camera sees would hold that
-//! camera's whole viewing cone.
+//! camera's whole viewing cone. A camera can be absent from a frame
+//! ([`Carver::carve_partial`], its image of the frame is unusable): it is then no view at all,
+//! neither rejecting nor counting towards `min_views`, as if the carver had no such camera.
 //!
 //! Speed: [`Carver::new`] precomputes, per camera, the pixel of every voxel centre (stored
 //! block by block, 8x8x8 voxels, so a block's voxels are contiguous) and each block's
@@ -26,7 +28,11 @@ use super::camera::Camera;
 use super::mask::Mask;
 use super::voxel::{Grid, GridError, VoxelSet};
 
+mod blame;
+mod reproject;
 mod tables;
+
+pub use blame::Blame;
 
 pub use tables::BLOCK;
 use tables::{BlockRect, Tables};
@@ -173,15 +179,6 @@ impl Hull {
     }
 }
 
-/// Per camera: how many voxels it removed that the others kept, and which.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
-pub struct Blame {
-    pub camera: String,
-    pub removed: usize,
-    #[serde(skip)]
-    pub voxels: Vec<u32>,
-}
-
 /// A grid and its cameras with the precomputed voxel-to-pixel tables.
 pub struct Carver {
     grid: Grid,
@@ -217,7 +214,7 @@ impl Carver {
         self.tables.pixel_of_linear(c, linear)
     }
 
-    fn check_masks(&self, masks: &[CameraMasks<'_>]) -> Result<(), CarveError> {
+    fn check_masks(&self, masks: &[Option<CameraMasks<'_>>]) -> Result<(), CarveError> {
         if masks.len() != self.cameras.len() {
             return Err(CarveError::MaskCount {
                 got: masks.len(),
@@ -225,6 +222,7 @@ impl Carver {
             });
         }
         for (cam, m) in self.cameras.iter().zip(masks) {
+            let Some(m) = m else { continue };
             for mask in std::iter::once(m.carve).chain(m.skin) {
                 let [w, h] = cam.image_size_px;
                 if mask.width() != w as usize || mask.height() != h as usize {
@@ -246,18 +244,18 @@ impl Carver {
         Ok(())
     }
 
-    /// Cameras that reject a whole block without looking at its voxels.
+    /// Present cameras that reject a whole block without looking at its voxels.
     fn block_rejections(
         &self,
         block: usize,
-        masks: &[CameraMasks<'_>],
+        masks: &[Option<CameraMasks<'_>>],
         outside: OutsidePolicy,
     ) -> usize {
-        (0..self.cameras.len())
-            .filter(|&c| match self.tables.rect(c, block) {
-                BlockRect::Inside { x0, y0, x1, y1 } => !masks[c].carve.any_in_rect(x0, y0, x1, y1),
+        present(masks)
+            .filter(|&(c, m)| match self.tables.rect(c, block) {
+                BlockRect::Inside { x0, y0, x1, y1 } => !m.carve.any_in_rect(x0, y0, x1, y1),
                 BlockRect::Partial { x0, y0, x1, y1 } => {
-                    outside == OutsidePolicy::Reject && !masks[c].carve.any_in_rect(x0, y0, x1, y1)
+                    outside == OutsidePolicy::Reject && !m.carve.any_in_rect(x0, y0, x1, y1)
                 }
                 BlockRect::Outside => outside == OutsidePolicy::Reject,
                 BlockRect::Unknown => false,
@@ -265,37 +263,48 @@ impl Carver {
             .count()
     }
 
-    /// Cameras that may see some voxel of a block (its rectangle is not wholly outside).
-    fn block_views(&self, block: usize) -> usize {
-        (0..self.cameras.len())
-            .filter(|&c| !matches!(self.tables.rect(c, block), BlockRect::Outside))
+    /// Present cameras that may see some voxel of a block (its rectangle is not wholly
+    /// outside).
+    fn block_views(&self, block: usize, masks: &[Option<CameraMasks<'_>>]) -> usize {
+        present(masks)
+            .filter(|&(c, _)| !matches!(self.tables.rect(c, block), BlockRect::Outside))
             .count()
     }
 
-    /// Cameras whose image holds the centre of a voxel (by block-major offset).
-    fn voxel_views(&self, offset: usize) -> usize {
-        (0..self.cameras.len())
-            .filter(|&c| self.tables.pixel_of_offset(c, offset) != OUTSIDE)
+    /// Present cameras whose image holds the centre of a voxel (by block-major offset).
+    fn voxel_views(&self, offset: usize, masks: &[Option<CameraMasks<'_>>]) -> usize {
+        present(masks)
+            .filter(|&(c, _)| self.tables.pixel_of_offset(c, offset) != OUTSIDE)
             .count()
+    }
+
+    /// Whether present camera `c` rejects a voxel (by block-major offset).
+    fn rejects(
+        &self,
+        c: usize,
+        m: &CameraMasks<'_>,
+        offset: usize,
+        outside: OutsidePolicy,
+    ) -> bool {
+        let px = self.tables.pixel_of_offset(c, offset);
+        if px == OUTSIDE {
+            outside == OutsidePolicy::Reject
+        } else {
+            m.carve.bytes()[px as usize] == 0
+        }
     }
 
     /// Rejections of one voxel (by block-major offset), stopping once `stop` is reached.
     fn voxel_rejections(
         &self,
         offset: usize,
-        masks: &[CameraMasks<'_>],
+        masks: &[Option<CameraMasks<'_>>],
         outside: OutsidePolicy,
         stop: usize,
     ) -> usize {
         let mut rejections = 0;
-        for (c, m) in masks.iter().enumerate() {
-            let px = self.tables.pixel_of_offset(c, offset);
-            let rejected = if px == OUTSIDE {
-                outside == OutsidePolicy::Reject
-            } else {
-                m.carve.bytes()[px as usize] == 0
-            };
-            if rejected {
+        for (c, m) in present(masks) {
+            if self.rejects(c, m, offset, outside) {
                 rejections += 1;
                 if rejections >= stop {
                     break;
@@ -305,12 +314,10 @@ impl Carver {
         rejections
     }
 
-    fn skin_views(&self, offset: usize, masks: &[CameraMasks<'_>]) -> usize {
-        masks
-            .iter()
-            .enumerate()
-            .filter(|(c, m)| {
-                let px = self.tables.pixel_of_offset(*c, offset);
+    fn skin_views(&self, offset: usize, masks: &[Option<CameraMasks<'_>>]) -> usize {
+        present(masks)
+            .filter(|&(c, m)| {
+                let px = self.tables.pixel_of_offset(c, offset);
                 px != OUTSIDE && m.skin.is_some_and(|s| s.bytes()[px as usize] != 0)
             })
             .count()
@@ -322,13 +329,25 @@ impl Carver {
         masks: &[CameraMasks<'_>],
         config: &CarveConfig,
     ) -> Result<Hull, CarveError> {
+        self.carve_partial(&all_present(masks), config)
+    }
+
+    /// Carves the hull from the cameras present (`Some`, in the carver's camera order). An
+    /// absent camera (`None`: its image of this frame is unusable) is no view at all: it
+    /// rejects nothing and does not count towards `min_views`, so the hull is the one a
+    /// carver built without that camera would carve.
+    pub fn carve_partial(
+        &self,
+        masks: &[Option<CameraMasks<'_>>],
+        config: &CarveConfig,
+    ) -> Result<Hull, CarveError> {
         self.check_masks(masks)?;
         let k = config.max_rejections;
-        let with_skin = masks.iter().any(|m| m.skin.is_some());
+        let with_skin = present(masks).any(|(_, m)| m.skin.is_some());
         let kept: Vec<(u32, bool)> = (0..self.tables.block_count())
             .into_par_iter()
             .filter(|&b| {
-                self.block_views(b) >= config.min_views
+                self.block_views(b, masks) >= config.min_views
                     && self.block_rejections(b, masks, config.outside) <= k
             })
             .flat_map_iter(|b| {
@@ -336,7 +355,7 @@ impl Carver {
                 let mut out = Vec::new();
                 for offset in range {
                     if self.voxel_rejections(offset, masks, config.outside, k + 1) <= k
-                        && self.voxel_views(offset) >= config.min_views
+                        && self.voxel_views(offset, masks) >= config.min_views
                     {
                         let skin =
                             with_skin && self.skin_views(offset, masks) >= config.min_skin_views;
@@ -365,119 +384,19 @@ impl Carver {
             skin,
         })
     }
+}
 
-    /// For each camera, the voxels it removed that would be kept without its vote.
-    pub fn blame(
-        &self,
-        masks: &[CameraMasks<'_>],
-        config: &CarveConfig,
-    ) -> Result<Vec<Blame>, CarveError> {
-        self.check_masks(masks)?;
-        let k = config.max_rejections;
-        let n = self.cameras.len();
-        let per_block: Vec<Vec<(usize, u32)>> = (0..self.tables.block_count())
-            .into_par_iter()
-            .filter(|&b| {
-                self.block_views(b) >= config.min_views
-                    && self.block_rejections(b, masks, config.outside) <= k + 1
-            })
-            .map(|b| {
-                let mut out = Vec::new();
-                for offset in self.tables.block_range(b) {
-                    if self.voxel_rejections(offset, masks, config.outside, k + 2) != k + 1
-                        || self.voxel_views(offset) < config.min_views
-                    {
-                        continue;
-                    }
-                    for (c, m) in masks.iter().enumerate() {
-                        let px = self.tables.pixel_of_offset(c, offset);
-                        let rejected = if px == OUTSIDE {
-                            config.outside == OutsidePolicy::Reject
-                        } else {
-                            m.carve.bytes()[px as usize] == 0
-                        };
-                        if rejected {
-                            out.push((c, self.tables.linear(offset)));
-                        }
-                    }
-                }
-                out
-            })
-            .collect();
-        let mut blame: Vec<Blame> = self
-            .cameras
-            .iter()
-            .map(|c| Blame {
-                camera: c.name.clone(),
-                removed: 0,
-                voxels: Vec::new(),
-            })
-            .collect();
-        for (c, v) in per_block.into_iter().flatten() {
-            if c < n {
-                blame[c].voxels.push(v);
-            }
-        }
-        for b in &mut blame {
-            b.removed = b.voxels.len();
-        }
-        Ok(blame)
-    }
+/// Every camera present.
+fn all_present<'a>(masks: &[CameraMasks<'a>]) -> Vec<Option<CameraMasks<'a>>> {
+    masks.iter().copied().map(Some).collect()
+}
 
-    /// The hull re-projected into camera `c`: every pixel covered by a kept voxel's footprint
-    /// (the bounding box of its 8 projected corners).
-    pub fn reproject(&self, hull: &Hull, c: usize) -> Mask {
-        let cam = &self.cameras[c];
-        let [w, h] = cam.image_size_px;
-        let (w, h) = (w as usize, h as usize);
-        let mut bytes = vec![0u8; w * h];
-        let half = self.grid.voxel_cm / 2.0;
-        for &v in &hull.occupied {
-            let centre = self.grid.center_of_index(v as usize);
-            let mut lo = glam::DVec2::splat(f64::INFINITY);
-            let mut hi = glam::DVec2::splat(f64::NEG_INFINITY);
-            let mut in_front = true;
-            for corner in 0..8 {
-                let d = glam::DVec3::new(
-                    if corner & 1 == 0 { -half } else { half },
-                    if corner & 2 == 0 { -half } else { half },
-                    if corner & 4 == 0 { -half } else { half },
-                );
-                let (px, depth) = cam.project_with_depth(centre + d);
-                in_front &= depth > 0.0;
-                lo = lo.min(px);
-                hi = hi.max(px);
-            }
-            if !in_front {
-                continue;
-            }
-            let x0 = lo.x.floor().max(0.0) as usize;
-            let y0 = lo.y.floor().max(0.0) as usize;
-            let x1 = (hi.x.floor().min(w as f64 - 1.0)) as isize;
-            let y1 = (hi.y.floor().min(h as f64 - 1.0)) as isize;
-            for y in y0 as isize..=y1 {
-                for x in x0 as isize..=x1 {
-                    bytes[y as usize * w + x as usize] = 1;
-                }
-            }
-        }
-        Mask::from_bytes(w, h, bytes).unwrap_or_else(|| Mask::empty(w, h))
-    }
-
-    /// Share of camera `c`'s silhouette covered by the re-projected hull.
-    pub fn coverage(&self, hull: &Hull, c: usize, silhouette: &Mask) -> f64 {
-        let re = self.reproject(hull, c);
-        let (mut inside, mut total) = (0usize, 0usize);
-        for (s, r) in silhouette.bytes().iter().zip(re.bytes()) {
-            if *s != 0 {
-                total += 1;
-                inside += usize::from(*r != 0);
-            }
-        }
-        if total == 0 {
-            0.0
-        } else {
-            inside as f64 / total as f64
-        }
-    }
+/// The present cameras with their index.
+fn present<'m, 'a>(
+    masks: &'m [Option<CameraMasks<'a>>],
+) -> impl Iterator<Item = (usize, &'m CameraMasks<'a>)> {
+    masks
+        .iter()
+        .enumerate()
+        .filter_map(|(c, m)| m.as_ref().map(|m| (c, m)))
 }

@@ -15,8 +15,19 @@ use super::mask::Mask;
 use super::project::{CameraImages, Project, ProjectCamera, ProjectError};
 use super::silhouette::{SilhouetteCutter, SilhouetteError, median_background};
 
+mod tolerant;
+
+pub use tolerant::{
+    BLACK_LEVEL_MAX, BLACK_SHARE, FrameOutcome, MIN_CARVE_VIEWS, is_black, silhouette_fault,
+};
+
 /// Frames sampled for a median background when a camera has no background image.
 const MEDIAN_BACKGROUND_FRAMES: usize = 25;
+/// Share of the sampled frames a median background needs usable (not missing, unreadable or
+/// black) to leave the others out: the median gives the room's colour where the room shows in
+/// most of the frames used, and with most of the sample unusable the sequence is broken
+/// rather than a few frames dropped.
+const MEDIAN_BACKGROUND_MIN_SHARE: f64 = 0.5;
 
 #[derive(Debug, thiserror::Error)]
 pub enum PipelineError {
@@ -58,6 +69,17 @@ pub enum PipelineError {
         region: [u32; 4],
         got_w: u32,
         got_h: u32,
+    },
+    #[error(
+        "camera '{camera}': only {usable} of the {sampled} frames sampled for its median background are usable (frame {index} is {kind}); give the camera a background image or check its footage"
+    )]
+    BackgroundFrames {
+        camera: String,
+        usable: usize,
+        sampled: usize,
+        /// The first unusable frame, and its fault ([`crate::engine::fault::FaultKind::name`]).
+        index: usize,
+        kind: &'static str,
     },
     #[error("frame {index} is past the end of the sequence ({count} frames)")]
     FrameOutOfRange { index: usize, count: usize },
@@ -237,11 +259,7 @@ impl FramePipeline {
             None if config.mode.needs_background()
                 || self.project.carve.volume == ArmVolume::OcclusionAware =>
             {
-                let n = self.frame_count().min(MEDIAN_BACKGROUND_FRAMES);
-                let count = self.frame_count();
-                let frames = (0..n)
-                    .map(|i| self.load_image(c, i * count / n.max(1)))
-                    .collect::<Result<Vec<_>, _>>()?;
+                let frames = self.median_frames(c)?;
                 Some(
                     median_background(&frames).map_err(|source| PipelineError::Silhouette {
                         camera: cam.name.clone(),
@@ -255,6 +273,43 @@ impl FramePipeline {
             camera: cam.name.clone(),
             source,
         })
+    }
+
+    /// The frames of camera `c` its median background is made of: [`MEDIAN_BACKGROUND_FRAMES`]
+    /// spread over the sequence, without the missing, unreadable or black ones while at least
+    /// [`MEDIAN_BACKGROUND_MIN_SHARE`] of them are usable.
+    fn median_frames(&self, c: usize) -> Result<Vec<RgbImage>, PipelineError> {
+        let count = self.frame_count();
+        let n = count.min(MEDIAN_BACKGROUND_FRAMES);
+        let mut frames = Vec::with_capacity(n);
+        let mut first_fault = None;
+        for i in 0..n {
+            // i < n <= count, so the index is below count (u128: no overflow on the way).
+            let index = (i as u128 * count as u128 / n as u128) as usize;
+            match self.load_image_tolerant(c, index)? {
+                Ok(image) => frames.push(image),
+                Err(kind) => {
+                    first_fault.get_or_insert((index, kind));
+                }
+            }
+        }
+        if let Some((index, kind)) = first_fault
+            && (frames.len() as f64) < MEDIAN_BACKGROUND_MIN_SHARE * n as f64
+        {
+            // Name the first unusable frame: its load error when it has one.
+            let cam = &self.project.cameras[c];
+            return Err(match self.load_image(c, index) {
+                Err(e) => e,
+                Ok(_) => PipelineError::BackgroundFrames {
+                    camera: cam.name.clone(),
+                    usable: frames.len(),
+                    sampled: n,
+                    index,
+                    kind: kind.name(),
+                },
+            });
+        }
+        Ok(frames)
     }
 
     /// Decodes camera `c`'s image of frame `index`.
@@ -283,31 +338,38 @@ impl FramePipeline {
 
     /// Silhouettes of every camera (in parallel), as the carve mode needs them.
     pub fn silhouettes(&self, images: &[RgbImage]) -> Result<Vec<FrameMasks>, PipelineError> {
-        let volume = self.project.carve.volume;
         images
             .par_iter()
             .zip(&self.cutters)
             .zip(&self.project.cameras)
-            .map(|((image, cutter), cam)| {
-                let err = |source| PipelineError::Silhouette {
-                    camera: cam.name.clone(),
-                    source,
-                };
-                Ok(match volume {
-                    ArmVolume::Silhouette => FrameMasks {
-                        carve: cutter.mask(image).map_err(err)?,
-                        skin: None,
-                    },
-                    ArmVolume::OcclusionAware => {
-                        let m = cutter.masks(image).map_err(err)?;
-                        FrameMasks {
-                            carve: m.foreground,
-                            skin: Some(m.skin),
-                        }
-                    }
-                })
-            })
+            .map(|((image, cutter), cam)| self.cut(cutter, cam, image))
             .collect()
+    }
+
+    /// One camera's masks of one image, as the carve mode needs them.
+    fn cut(
+        &self,
+        cutter: &SilhouetteCutter,
+        cam: &ProjectCamera,
+        image: &RgbImage,
+    ) -> Result<FrameMasks, PipelineError> {
+        let err = |source| PipelineError::Silhouette {
+            camera: cam.name.clone(),
+            source,
+        };
+        Ok(match self.project.carve.volume {
+            ArmVolume::Silhouette => FrameMasks {
+                carve: cutter.mask(image).map_err(err)?,
+                skin: None,
+            },
+            ArmVolume::OcclusionAware => {
+                let m = cutter.masks(image).map_err(err)?;
+                FrameMasks {
+                    carve: m.foreground,
+                    skin: Some(m.skin),
+                }
+            }
+        })
     }
 
     pub fn carve(&self, masks: &[FrameMasks]) -> Result<Hull, PipelineError> {

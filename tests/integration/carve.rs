@@ -18,7 +18,12 @@ use voxarm::engine::studio::{self, StudioConfig, disturb};
 use voxarm::engine::voxel::{Grid, GridError};
 
 /// The plain definition: project every voxel centre, count rejecting cameras.
-fn reference(grid: &Grid, cameras: &[Camera], masks: &[Mask], config: &CarveConfig) -> Vec<u32> {
+pub fn reference(
+    grid: &Grid,
+    cameras: &[Camera],
+    masks: &[Mask],
+    config: &CarveConfig,
+) -> Vec<u32> {
     let mut out = Vec::new();
     for v in 0..grid.len() {
         let centre = grid.center_of_index(v);
@@ -46,7 +51,7 @@ fn reference(grid: &Grid, cameras: &[Camera], masks: &[Mask], config: &CarveConf
     out
 }
 
-fn random_mask(rng: &mut ChaCha8Rng, w: usize, h: usize) -> Mask {
+pub fn random_mask(rng: &mut ChaCha8Rng, w: usize, h: usize) -> Mask {
     let discs: Vec<(f64, f64, f64)> = (0..rng.random_range(1..6))
         .map(|_| {
             (

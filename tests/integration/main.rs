@@ -4,6 +4,7 @@ mod bad_inputs;
 mod calib;
 mod calib_formats;
 mod carve;
+mod faults;
 mod fit;
 mod footage;
 mod middlebury;

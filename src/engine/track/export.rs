@@ -6,13 +6,19 @@
 //! shoulder rotation `Ry(-flexion) Rx(+-abduction) Rz(+-twist)` written as BVH channels
 //! `Xrotation Zrotation Yrotation`, and `LeftForearm`/`RightForearm` at the elbows with
 //! `Xrotation` = -elbow; end sites at the wrists.
+//!
+//! A frame's faults (cameras left out of its carve) are the last CSV column, `faults`
+//! ([`fault::list_cell`], empty on a clean frame), and `faults: [{"camera", "kind"}]` in
+//! JSON; BVH has no place for them.
 
+use std::borrow::Cow;
 use std::fmt::Write as _;
 
 use glam::DVec3;
 
 use super::{TrackFrame, TrackRun};
 use crate::engine::bvh::{Bvh, Channel, Joint};
+use crate::engine::fault;
 use crate::engine::model::ArmModel;
 use crate::engine::pose::{PARAM_NAMES, Side, TorsoPlacement};
 
@@ -24,7 +30,16 @@ const PART_NAMES: [&str; 4] = [
 ];
 const JOINT_NAMES: [&str; 3] = ["shoulder", "elbow", "wrist"];
 
-/// One row per frame: parameters, ratios, flags, joint positions.
+/// A CSV field: quoted (RFC 4180) when it holds a comma, a quote or a line break.
+fn csv_field(text: &str) -> Cow<'_, str> {
+    if text.contains([',', '"', '\n', '\r']) {
+        Cow::Owned(format!("\"{}\"", text.replace('"', "\"\"")))
+    } else {
+        Cow::Borrowed(text)
+    }
+}
+
+/// One row per frame: parameters, ratios, flags, joint positions, faults.
 pub fn csv(run: &TrackRun) -> String {
     let mut out = String::from("frame");
     for p in PARAM_NAMES {
@@ -41,7 +56,7 @@ pub fn csv(run: &TrackRun) -> String {
             }
         }
     }
-    out.push('\n');
+    out += ",faults\n";
     for f in &run.frames {
         row(&mut out, f);
     }
@@ -70,25 +85,26 @@ fn row(out: &mut String, f: &TrackFrame) {
             }
         }
     }
-    out.push('\n');
+    let _ = writeln!(out, ",{}", csv_field(&fault::list_cell(&f.faults)));
 }
 
-/// The per-frame summary for spreadsheets: frame, ratios, low-match, prediction used.
+/// The per-frame summary for spreadsheets: frame, ratios, low-match, prediction used, faults.
 pub fn summary_csv(run: &TrackRun) -> String {
     let mut out = format!(
-        "frame,{},combined_ratio,low_match,used_prediction\n",
+        "frame,{},combined_ratio,low_match,used_prediction,faults\n",
         PART_NAMES.join(",")
     );
     for f in &run.frames {
         let ratios: Vec<String> = f.ratios.iter().map(|r| format!("{r:.4}")).collect();
         let _ = writeln!(
             out,
-            "{},{},{:.4},{},{}",
+            "{},{},{:.4},{},{},{}",
             f.index,
             ratios.join(","),
             f.combined,
             u8::from(f.low_match),
-            u8::from(f.used_prediction)
+            u8::from(f.used_prediction),
+            csv_field(&fault::list_cell(&f.faults))
         );
     }
     out
@@ -160,7 +176,103 @@ pub fn bvh(run: &TrackRun, model: &ArmModel, placement: &TorsoPlacement, fps: f6
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::engine::fault::{Fault, FaultKind};
     use crate::engine::pose::arm_in_world;
+
+    /// A clean frame of pose `p`.
+    fn frame(
+        model: &ArmModel,
+        placement: &TorsoPlacement,
+        index: usize,
+        p: &[f64; crate::engine::pose::PARAM_COUNT],
+    ) -> TrackFrame {
+        TrackFrame {
+            index,
+            params_deg: *p,
+            measured_deg: *p,
+            start_deg: *p,
+            ratios: [1.0; 4],
+            combined: 1.0,
+            low_match: false,
+            used_prediction: false,
+            joints_cm: super::super::joints_of(model, placement, p),
+            faults: Vec::new(),
+        }
+    }
+
+    fn run_of(frames: Vec<TrackFrame>) -> TrackRun {
+        TrackRun {
+            kalman: true,
+            frames,
+            fit_ms: 0.0,
+            filter_ms: 0.0,
+            pipeline_ms: 0.0,
+        }
+    }
+
+    /// The `faults` column of every row of a CSV export (the last column; these camera names
+    /// need no quoting).
+    fn faults_column(text: &str) -> Vec<Vec<Fault>> {
+        let mut lines = text.lines();
+        let header = lines.next().unwrap_or_default();
+        assert!(header.ends_with(",faults"), "{header}");
+        lines
+            .map(|l| {
+                let cell = l.rsplit_once(',').map_or("", |(_, cell)| cell);
+                fault::parse_list_cell(cell).unwrap()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn faults_round_trip_through_the_csv_and_json_exports() {
+        let model = ArmModel::default();
+        let placement = TorsoPlacement::upright([0.0; 3], 0.0);
+        let pose = [10.0, 20.0, -30.0, 45.0, 80.0, 10.0, 25.0, 90.0];
+        let faults = [
+            vec![],
+            vec![
+                Fault::new("front", FaultKind::Black),
+                Fault::new("above", FaultKind::EmptySilhouette),
+            ],
+            vec![
+                Fault::new("front", FaultKind::Missing),
+                Fault::new("left", FaultKind::Unreadable),
+                Fault::new("right", FaultKind::FullSilhouette),
+                Fault::too_few_views(),
+            ],
+        ];
+        let frames = faults
+            .iter()
+            .enumerate()
+            .map(|(i, f)| TrackFrame {
+                faults: f.clone(),
+                ..frame(&model, &placement, i, &pose)
+            })
+            .collect();
+        let run = run_of(frames);
+        let text = csv(&run);
+        assert!(
+            text.contains(",front:black;above:empty_silhouette\n"),
+            "{text}"
+        );
+        assert_eq!(faults_column(&text), faults);
+        assert_eq!(faults_column(&summary_csv(&run)), faults);
+        let json = serde_json::to_value(&run).unwrap();
+        assert_eq!(json["frames"][1]["faults"][0]["kind"], "black");
+        assert_eq!(json["frames"][1]["faults"][0]["camera"], "front");
+        for (i, want) in faults.iter().enumerate() {
+            let back: Vec<Fault> =
+                serde_json::from_value(json["frames"][i]["faults"].clone()).unwrap();
+            assert_eq!(&back, want);
+        }
+        // A camera name with a comma is quoted, so the row keeps its columns.
+        let quoted = run_of(vec![TrackFrame {
+            faults: vec![Fault::new("a,b", FaultKind::Black)],
+            ..frame(&model, &placement, 0, &pose)
+        }]);
+        assert!(csv(&quoted).ends_with(",\"a,b:black\"\n"));
+    }
 
     #[test]
     fn bvh_export_reads_back_to_the_same_joints() {
@@ -173,26 +285,9 @@ mod tests {
         let frames = poses
             .iter()
             .enumerate()
-            .map(|(index, p)| TrackFrame {
-                index,
-                params_deg: *p,
-                measured_deg: *p,
-                start_deg: *p,
-                ratios: [1.0; 4],
-                combined: 1.0,
-                low_match: false,
-                used_prediction: false,
-                joints_cm: super::super::joints_of(&model, &placement, p),
-                faults: Vec::new(),
-            })
+            .map(|(index, p)| frame(&model, &placement, index, p))
             .collect();
-        let run = TrackRun {
-            kalman: true,
-            frames,
-            fit_ms: 0.0,
-            filter_ms: 0.0,
-            pipeline_ms: 0.0,
-        };
+        let run = run_of(frames);
         let text = bvh(&run, &model, &placement, 30.0).write();
         let back = crate::engine::bvh::parse(&text).unwrap();
         for (i, p) in poses.iter().enumerate() {
