@@ -27,7 +27,9 @@ pub struct Args {
     /// Drive the person from a BVH clip's shoulder and elbow rotations.
     #[arg(long)]
     pub bvh: Option<PathBuf>,
-    /// With --bvh: also follow the clip's root (fixed, yaw, or full = yaw + translation).
+    /// With --bvh: how much of the clip's upper body to follow: fixed (the paper's person,
+    /// upright at the origin), yaw (the torso turns and leans, shoulders and head move), or
+    /// full (yaw plus the hips' path, centred on the origin; cameras move back if needed).
     #[arg(long, default_value = "fixed", value_parser = parse_root)]
     pub bvh_root: RootMode,
     /// Number of cameras (the paper's 4 first, then a ring).
@@ -110,7 +112,7 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     if show_progress {
         eprintln!();
     }
-    let text = format!(
+    let mut text = format!(
         "wrote {} ({} frames x {} cameras, {} images, {} clicks) in {:.2} s\n",
         summary.out_dir.display(),
         summary.frames,
@@ -119,6 +121,21 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         summary.clicks,
         summary.seconds
     );
+    if summary
+        .camera_distance_scales
+        .iter()
+        .any(|(_, s)| *s != 1.0)
+    {
+        let moved: Vec<String> = summary
+            .camera_distance_scales
+            .iter()
+            .map(|(name, s)| format!("{name} x{s:.2}"))
+            .collect();
+        text.push_str(&format!(
+            "cameras moved back to keep the person in view: {}\n",
+            moved.join(", ")
+        ));
+    }
     Ok(Outcome {
         json: json!({
             "out": summary.out_dir,
@@ -126,6 +143,7 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
             "cameras": summary.cameras,
             "images": summary.images,
             "clicks": summary.clicks,
+            "camera_distance_scales": summary.camera_distance_scales,
             "seconds": summary.seconds,
             "disturbances": summary.disturbances,
         }),

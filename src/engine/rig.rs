@@ -69,29 +69,45 @@ pub fn cameras(
     height: u32,
     distortion: RadialDistortion,
 ) -> Result<Vec<Camera>, CameraError> {
+    cameras_moved_back(count, width, height, distortion, &[])
+}
+
+/// As [`cameras`], each camera moved back along its line of sight: its distance to the
+/// point it looks at times `distance_scales[i]` (1 for cameras beyond the slice), same lens,
+/// so it sees more of the room at a smaller scale. The studio moves them back when a moving
+/// person would leave their view.
+pub fn cameras_moved_back(
+    count: usize,
+    width: u32,
+    height: u32,
+    distortion: RadialDistortion,
+    distance_scales: &[f64],
+) -> Result<Vec<Camera>, CameraError> {
     let size = [width, height];
     let w = f64::from(width);
-    let mut out = Vec::with_capacity(count);
-    for rc in PAPER_RIG.iter().take(count) {
-        out.push(
-            Camera::look_at(
-                rc.name,
-                size,
-                rc.focal_per_width * w,
-                rc.eye_cm,
-                rc.target_cm,
-                DVec3::Z,
-            )?
-            .with_distortion(distortion),
-        );
-    }
     let extra = count.saturating_sub(PAPER_RIG.len());
-    for i in 0..extra {
+    let paper = PAPER_RIG.iter().take(count).map(|rc| {
+        (
+            rc.name.to_owned(),
+            rc.eye_cm,
+            rc.target_cm,
+            rc.focal_per_width,
+        )
+    });
+    let ring = (0..extra).map(|i| {
         let (name, eye) = ring_camera(i, extra);
-        out.push(
-            Camera::look_at(name, size, 1.25 * w, eye, LOOK_AT_CM, DVec3::Z)?
-                .with_distortion(distortion),
-        );
-    }
-    Ok(out)
+        (name, eye, LOOK_AT_CM, 1.25)
+    });
+    paper
+        .chain(ring)
+        .enumerate()
+        .map(|(i, (name, eye, target, focal_per_width))| {
+            let scale = distance_scales.get(i).copied().unwrap_or(1.0);
+            let eye = target + (eye - target) * scale;
+            Ok(
+                Camera::look_at(name, size, focal_per_width * w, eye, target, DVec3::Z)?
+                    .with_distortion(distortion),
+            )
+        })
+        .collect()
 }

@@ -150,6 +150,7 @@ pub fn procedural(frames: usize, fps: f64, seed: u64) -> MotionClip {
                     blend.from[i] + (blend.to[i] - blend.from[i]) * s
                 }),
                 placement: TorsoPlacement::default(),
+                head_dir_in_torso: super::HEAD_UPRIGHT,
                 gesture: blend.gesture.name().to_owned(),
             }
         })

@@ -2,7 +2,9 @@
 
 use approx::assert_relative_eq;
 
-use super::retarget::{skeleton_joints, source_frame, torso_view, unwrap_deg};
+use super::joints::skeleton_joints;
+use super::rest::motion_start;
+use super::retarget::{source_frame, torso_view};
 use super::*;
 use crate::engine::bvh::{self, tests::cmu_clips};
 use crate::engine::pose::{self, ArmAngles, ArmSkeleton, DEFAULT_LIMITS_DEG, Side};
@@ -197,10 +199,11 @@ fn retargeted_cmu_clips_reproduce_the_arm_directions() {
             clip.frames.len()
         );
         let joints = skeleton_joints(bvh).unwrap();
+        let start = motion_start(bvh, &joints);
         let (mut checked, mut total) = (0, 0);
         for (k, frame) in clip.frames.iter().enumerate() {
             assert!(within_limits(&frame.params_deg), "{name} frame {k}");
-            let view = torso_view(bvh, &joints, source_frame(bvh, k, fps)).unwrap();
+            let view = torso_view(bvh, &joints, source_frame(bvh, start, k, fps)).unwrap();
             for (i, side) in Side::BOTH.into_iter().enumerate() {
                 let angles = ArmAngles::from_params(&frame.params_deg, side);
                 assert!((0.0..=150.0).contains(&angles.elbow_deg));
@@ -271,28 +274,38 @@ fn full_root_mode_follows_the_walk_in_centimetres() {
     let Some(clips) = cmu_clips() else { return };
     let (name, walk) = &clips[0];
     let clip = retarget_bvh(walk, 30.0, None, RootMode::Full).unwrap();
-    let first = clip.frames[0].placement;
-    assert_eq!(first, TorsoPlacement::default());
+    let first = clip.frames[0].placement.position_cm;
     let last = clip.frames[clip.frames.len() - 1].placement.position_cm;
+    let walked = [last[0] - first[0], last[1] - first[1], last[2] - first[2]];
     // A walk of several steps (each about 60-80 cm) mostly straight ahead moves the hips
-    // forward by metres and sideways by far less.
-    assert!(last[0] > 100.0, "{name}: walked {last:?} cm");
-    assert!(last[1].abs() < 0.5 * last[0], "{name}: walked {last:?} cm");
+    // forward by metres and sideways by far less; the path is centred on the origin.
+    assert!(walked[0] > 100.0, "{name}: walked {walked:?} cm");
+    assert!(
+        walked[1].abs() < 0.5 * walked[0],
+        "{name}: walked {walked:?} cm"
+    );
+    for axis in 0..2 {
+        let values = clip.frames.iter().map(|f| f.placement.position_cm[axis]);
+        let lo = values.clone().fold(f64::INFINITY, f64::min);
+        let hi = values.fold(f64::NEG_INFINITY, f64::max);
+        assert_relative_eq!(lo + hi, 0.0, epsilon = 1e-9);
+    }
     // A dip lowers the hips by less than a leg length; once stopped they stand as high as
     // at the start, give or take the few centimetres of a stance.
+    assert_eq!(first[2], 0.0);
     for f in &clip.frames {
         let p = f.placement.position_cm;
         assert!(p[2] > -60.0 && p[2] < 20.0, "{name}: hips moved {p:?} cm");
     }
     assert!(
-        last[2].abs() < 10.0,
-        "{name}: hips end {last:?} cm from the start"
+        walked[2].abs() < 10.0,
+        "{name}: hips end {walked:?} cm from the start"
     );
     for mode in [RootMode::Yaw, RootMode::Full] {
         for (name, bvh) in &clips {
             let clip = retarget_bvh(bvh, 30.0, Some(100), mode).unwrap();
             assert_eq!(clip.frames.len(), 100);
-            assert_eq!(clip.frames[0].placement.yaw_deg, 0.0);
+            assert_relative_eq!(clip.frames[0].placement.yaw_deg, 0.0, epsilon = 1e-9);
             // No 360 jumps: no person turns by 90 deg within a thirtieth of a second.
             for pair in clip.frames.windows(2) {
                 let turn = pair[1].placement.yaw_deg - pair[0].placement.yaw_deg;
@@ -374,11 +387,4 @@ fn other_rigs_are_found_by_name_and_give_the_pose() {
         retarget_bvh(&bvh, 25.0, Some(0), RootMode::Fixed),
         Err(MotionError::NoFrames)
     ));
-}
-
-#[test]
-fn unwrapping_keeps_angles_continuous() {
-    assert_relative_eq!(unwrap_deg(-179.0, 179.0), 181.0);
-    assert_relative_eq!(unwrap_deg(10.0, 350.0), 370.0);
-    assert_relative_eq!(unwrap_deg(10.0, 0.0), 10.0);
 }

@@ -5,15 +5,21 @@
 //! - `DIR/project.json`: cameras with image sizes but no matrices, the simulated clicks on the
 //!   calibration cube (true projections + Gaussian click noise), image paths;
 //! - `DIR/target.json`: the calibration target the clicks refer to (the 50 cm cube);
-//! - `DIR/truth.json`: true matrices and centres, per frame the 8 motion parameters and the
-//!   joint positions, the disturbances ([`truth`]);
+//! - `DIR/truth.json`: true matrices and centres, per frame the 8 motion parameters, the
+//!   torso's placement (lean and shoulder offsets included), the joint and head positions,
+//!   the disturbances ([`truth`]);
 //! - `DIR/images/<camera>/background.png`, `calibration.png`, `frame_000000.png`, ...
 //!   (8-bit RGB PNG).
+//!
+//! A BVH clip that moves the torso ([`RootMode::Yaw`], [`RootMode::Full`]) is filmed by the
+//! paper's rig with each camera moved back as far as needed to keep the person in view
+//! ([`framing`]); the voxel grid is grown to the whole motion (arms, torso and head).
 //!
 //! Rendering is CPU ray casting of analytic shapes ([`render`]), deterministic for a seed.
 //! World: cm, X the person's front, Y the person's left, Z up, origin at the waist.
 
 pub mod disturb;
+pub mod framing;
 pub mod noise;
 pub mod render;
 pub mod room;
@@ -113,6 +119,16 @@ pub enum StudioError {
     Camera(#[from] CameraError),
     #[error("cannot write {path}: {message}; check the output folder and free disk space")]
     Write { path: PathBuf, message: String },
+    /// Even `max_scale` times farther back, `camera` would not see `part` in `frame`.
+    #[error(
+        "the person leaves camera {camera}'s view in frame {frame} ({part}) even with the camera {max_scale} times farther back; film fewer frames, or use --bvh-root yaw to keep the person at the origin"
+    )]
+    OutOfView {
+        camera: String,
+        frame: usize,
+        part: &'static str,
+        max_scale: f64,
+    },
     #[error("cancelled")]
     Cancelled,
 }
@@ -125,6 +141,9 @@ pub struct StudioSummary {
     pub cameras: usize,
     pub images: usize,
     pub clicks: usize,
+    /// Per camera, how far it was moved back from the paper's rig to keep the person in
+    /// view (1 = not moved; see [`framing`]).
+    pub camera_distance_scales: Vec<(String, f64)>,
     pub seconds: f64,
     pub disturbances: Vec<serde_json::Value>,
 }
@@ -184,7 +203,8 @@ pub fn motion_clip(config: &StudioConfig) -> Result<MotionClip, StudioError> {
     })
 }
 
-/// The studio's cameras (true calibration).
+/// The paper's rig of the studio's cameras (true calibration); [`generate`] moves them back
+/// for a clip that would leave their view ([`framing::framed_cameras`]).
 pub fn cameras(config: &StudioConfig) -> Result<Vec<Camera>, StudioError> {
     let distortion = RadialDistortion {
         k1: config.k1,
@@ -203,6 +223,7 @@ pub fn person_at(clip: &MotionClip, frame: usize) -> (PersonShape, [f64; pose::P
     let f = &clip.frames[frame];
     let shape = PersonShape {
         placement: f.placement,
+        head_dir_in_torso: f.head_dir_in_torso,
         ..PersonShape::default()
     };
     (shape, f.params_deg)
@@ -232,8 +253,8 @@ pub fn generate(
 ) -> Result<StudioSummary, StudioError> {
     let started = Instant::now();
     check(config)?;
-    let cameras = cameras(config)?;
     let clip = motion_clip(config)?;
+    let (cameras, camera_distance_scales) = framing::framed_cameras(config, &clip)?;
     let frames = clip.frames.len();
     let shape = PersonShape::default();
     let schedule = disturb::plan(&config.disturbances, &cameras, &clip, &shape, config.seed);
@@ -331,6 +352,11 @@ pub fn generate(
         cameras: cameras.len(),
         images: total,
         clicks: click_count,
+        camera_distance_scales: cameras
+            .iter()
+            .map(|c| c.name.clone())
+            .zip(camera_distance_scales)
+            .collect(),
         seconds: started.elapsed().as_secs_f64(),
         disturbances,
     })

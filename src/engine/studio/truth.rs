@@ -6,12 +6,21 @@
 //!  "fps": 30.0,
 //!  "params": ["left_shoulder_flexion", ...],
 //!  "disturbances": [{"kind": "occlusion", "camera", "hides", "frames": [first, last]}, ...],
-//!  "frames": [{"index", "params_deg": [8 values], "placement": {"position_cm", "yaw_deg"},
+//!  "frames": [{"index", "params_deg": [8 values],
+//!              "placement": {"position_cm": [x, y, z], "yaw_deg", "lean_forward_deg",
+//!                            "lean_side_deg", "shoulder_offset_cm": [[l], [r]]},
 //!              "gesture", "joints_cm": {"left_shoulder": [x, y, z], "left_elbow", "left_wrist",
-//!              "right_shoulder", "right_elbow", "right_wrist"}, "disturbed": bool}]}
+//!              "right_shoulder", "right_elbow", "right_wrist"}, "head_cm": [x, y, z],
+//!              "disturbed": bool}]}
 //! ```
 //! `image_from_world` is normalised as in `engine::camera` (depth = third coordinate, cm).
-//! Angles follow `engine::pose` (degrees); positions are world cm.
+//! Angles follow `engine::pose` (degrees); positions are world cm. `placement` is the
+//! torso's [`TorsoPlacement`]: the waist's position, yaw, forward and sideways lean
+//! (`world_from_torso = Rz(yaw) * Ry(lean_forward) * Rx(-lean_side)`), and each shoulder's
+//! offset from the skeleton's rest position in the torso frame (left, right; 0 for the
+//! procedural and `--bvh-root fixed` person). `joints_cm` are the arm joints with those
+//! offsets applied; `head_cm` is the centre of the rendered head (tilted with the neck),
+//! absent (read as the origin) in files written before it existed.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -65,6 +74,9 @@ pub struct TruthFrame {
     pub gesture: String,
     /// `left_shoulder`, `left_elbow`, `left_wrist`, `right_...`: world cm.
     pub joints_cm: BTreeMap<String, [f64; 3]>,
+    /// Centre of the head, world cm.
+    #[serde(default)]
+    pub head_cm: [f64; 3],
     pub disturbed: bool,
 }
 

@@ -121,6 +121,8 @@ pub fn project(
         }
     }
     project.grid = project.grid.grown_to_cover(&reach, LIMB_MARGIN_CM);
+    // ... and to the torso and head wherever the clip moves them.
+    project.grid = super::framing::grid_covering_upper_body(&project.grid, clip);
     let first = &clip.frames[0];
     project.initial_pose = Some(InitialPose {
         frame: 0,
@@ -149,6 +151,10 @@ pub fn truth(
             placement: f.placement,
             gesture: f.gesture.clone(),
             joints_cm: truth::joints_cm(&shape.skeleton, &f.placement, &f.params_deg),
+            head_cm: super::person_at(clip, index)
+                .0
+                .head_center_in_world()
+                .to_array(),
             disturbed: schedule.touches(index),
         })
         .collect();

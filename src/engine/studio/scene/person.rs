@@ -4,9 +4,12 @@
 //! world by [`TorsoPlacement`]. The torso is overlapping ellipsoids (chest, waist, hips),
 //! the limbs round cones, the hands flattened ellipsoids: deliberately not the tracker's
 //! elliptic cylinders, so a fit to the studio's images carries a real model-shape error.
-//! Arm joints come from [`pose::arm_in_world`], so the rendered arms match the truth.
+//! Arm joints come from [`pose::arm_in_world`], so the rendered arms match the truth. The
+//! neck and head turn together about the neck's base, from upright to
+//! [`PersonShape::head_dir_in_torso`] (the shortest rotation), so a retargeted clip's head
+//! tilts as the mocap's does.
 
-use glam::DVec3;
+use glam::{DMat3, DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
 use super::{FLOOR_Z_CM, Label, Material, Primitive};
@@ -50,6 +53,9 @@ const SHOE_RADII_CM: DVec3 = DVec3::new(13.0, 5.0, 4.0);
 const SHOE_FORWARD_CM: f64 = 4.0;
 /// The hand starts this far inside the wrist sphere, so no gap opens at the wrist.
 const HAND_OVERLAP_CM: f64 = 0.5;
+/// The neck's base: this far forward of the spine and below the shoulder joints.
+const NECK_BASE_FORWARD_CM: f64 = 0.5;
+const NECK_BASE_BELOW_SHOULDERS_CM: f64 = 2.0;
 
 /// The person's parts, one primitive each; `PERSON_ID_BASE + part as u32` is its id.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -109,6 +115,14 @@ pub struct PersonShape {
     pub hand_half_thickness_cm: f64,
     /// Top of the head above the waist (the floor is 100 cm below the waist).
     pub head_top_cm: f64,
+    /// Where the neck points in the torso frame (any length; upright `[0, 0, 1]`): the neck
+    /// and head turn to it about the neck's base.
+    #[serde(default = "upright")]
+    pub head_dir_in_torso: [f64; 3],
+}
+
+fn upright() -> [f64; 3] {
+    [0.0, 0.0, 1.0]
 }
 
 impl Default for PersonShape {
@@ -127,7 +141,58 @@ impl Default for PersonShape {
             hand_half_width_cm: 4.3,
             hand_half_thickness_cm: 1.6,
             head_top_cm: 75.0,
+            head_dir_in_torso: upright(),
         }
+    }
+}
+
+impl PersonShape {
+    /// The neck's base in the torso frame: the pivot of the head's tilt.
+    fn neck_base_in_torso(&self) -> DVec3 {
+        let shoulder_z = self.skeleton.left_shoulder_in_torso_cm[2];
+        DVec3::new(
+            NECK_BASE_FORWARD_CM,
+            0.0,
+            shoulder_z - NECK_BASE_BELOW_SHOULDERS_CM,
+        )
+    }
+
+    /// Rotation (torso frame) of the neck and head from upright; a zero or non-finite
+    /// direction keeps them upright.
+    pub fn head_tilt(&self) -> DMat3 {
+        let dir = DVec3::from(self.head_dir_in_torso)
+            .try_normalize()
+            .unwrap_or(DVec3::Z);
+        DMat3::from_quat(DQuat::from_rotation_arc(DVec3::Z, dir))
+    }
+
+    /// A point of the upright neck or head (torso frame) where the tilted head has it (the
+    /// very same point for an upright head, so the paper's person renders bit for bit as
+    /// before the head could tilt).
+    fn tilted_in_torso(&self, point_in_torso: DVec3) -> DVec3 {
+        let tilt = self.head_tilt();
+        if tilt == DMat3::IDENTITY {
+            return point_in_torso;
+        }
+        let base = self.neck_base_in_torso();
+        base + tilt * (point_in_torso - base)
+    }
+
+    fn upright_head_center_in_torso(&self) -> DVec3 {
+        DVec3::new(HEAD_FORWARD_CM, 0.0, self.head_top_cm - HEAD_RADII_CM.z)
+    }
+
+    /// Centre of the head (of its skin ellipsoid), world cm.
+    pub fn head_center_in_world(&self) -> DVec3 {
+        let center = self.tilted_in_torso(self.upright_head_center_in_torso());
+        self.placement.point_in_world(center)
+    }
+
+    /// Top of the hair, along the head's own up axis, world cm.
+    pub fn head_top_in_world(&self) -> DVec3 {
+        let hair = self.upright_head_center_in_torso() + HAIR_OFFSET_CM;
+        let top = hair + DVec3::new(0.0, 0.0, HAIR_RADII_CM.z);
+        self.placement.point_in_world(self.tilted_in_torso(top))
     }
 }
 
@@ -176,10 +241,15 @@ pub fn person_primitives(shape: &PersonShape, params_deg: &[f64; 8]) -> Vec<Prim
     out
 }
 
-/// Torso, head and legs, built in the torso frame and placed in the world.
+/// Torso, head and legs, built in the torso frame and placed in the world. The shoulder
+/// girdle's ends follow the shoulder offsets by their share of the clavicle (it pivots at
+/// the sternum); the legs hang from the leaning hips to knees and feet that stand upright
+/// on the floor (turned by the yaw only).
 fn torso_primitives(shape: &PersonShape) -> Vec<Primitive> {
     let world_from_torso = shape.placement.world_from_torso_rotation();
     let at = |p: DVec3| shape.placement.point_in_world(p);
+    let standing = TorsoPlacement::upright(shape.placement.position_cm, shape.placement.yaw_deg);
+    let on_floor = |p: DVec3| standing.point_in_world(p);
     let ellipsoid = |part: PersonPart, m: Material, c: DVec3, radii: DVec3| {
         Primitive::ellipsoid(part.id(), m, at(c), world_from_torso, radii)
     };
@@ -188,11 +258,21 @@ fn torso_primitives(shape: &PersonShape) -> Vec<Primitive> {
     };
     let (w, d) = (shape.chest_half_width_cm, shape.chest_half_depth_cm);
     let shoulder = DVec3::from(shape.skeleton.left_shoulder_in_torso_cm);
-    let head_center = DVec3::new(HEAD_FORWARD_CM, 0.0, shape.head_top_cm - HEAD_RADII_CM.z);
-    let neck_base = DVec3::new(0.5, 0.0, shoulder.z - 2.0);
+    let head_center = shape.upright_head_center_in_torso();
+    let neck_base = shape.neck_base_in_torso();
+    let neck_top = DVec3::new(1.0, 0.0, head_center.z - 5.0);
+    let head = |c: DVec3| shape.tilted_in_torso(c);
+    let world_from_head = world_from_torso * shape.head_tilt();
+    let head_ellipsoid = |part: PersonPart, m: Material, c: DVec3, radii: DVec3| {
+        Primitive::ellipsoid(part.id(), m, at(head(c)), world_from_head, radii)
+    };
     let girdle_y = SHOULDER_GIRDLE_SPAN * shoulder.y;
     let girdle_z = shoulder.z - 2.5;
-    let floor = FLOOR_Z_CM - shape.placement.position_cm[2];
+    let girdle_shift = shape
+        .placement
+        .shoulder_offset_cm
+        .map(|o| DVec3::from(o) * SHOULDER_GIRDLE_SPAN);
+    let floor = FLOOR_Z_CM - standing.position_cm[2];
     let mut out = vec![
         // Chest widest below the shoulders tapering into a narrower waist (abdomen), hips
         // wider again (pelvis); the ellipsoids overlap deeply so the outline stays smooth.
@@ -217,9 +297,9 @@ fn torso_primitives(shape: &PersonShape) -> Vec<Primitive> {
         cone(
             PersonPart::ShoulderGirdle,
             SHIRT,
-            DVec3::new(-0.5, -girdle_y, girdle_z),
+            DVec3::new(-0.5, -girdle_y, girdle_z) + girdle_shift[1],
             SHOULDER_GIRDLE_RADIUS_CM,
-            DVec3::new(-0.5, girdle_y, girdle_z),
+            DVec3::new(-0.5, girdle_y, girdle_z) + girdle_shift[0],
             SHOULDER_GIRDLE_RADIUS_CM,
         ),
         cone(
@@ -227,11 +307,11 @@ fn torso_primitives(shape: &PersonShape) -> Vec<Primitive> {
             SKIN,
             neck_base,
             NECK_RADII_CM[0],
-            DVec3::new(1.0, 0.0, head_center.z - 5.0),
+            head(neck_top),
             NECK_RADII_CM[1],
         ),
-        ellipsoid(PersonPart::Head, SKIN, head_center, HEAD_RADII_CM),
-        ellipsoid(
+        head_ellipsoid(PersonPart::Head, SKIN, head_center, HEAD_RADII_CM),
+        head_ellipsoid(
             PersonPart::Hair,
             HAIR,
             head_center + HAIR_OFFSET_CM,
@@ -257,84 +337,23 @@ fn torso_primitives(shape: &PersonShape) -> Vec<Primitive> {
                 PersonPart::RightShoe,
             ],
         };
-        out.push(cone(thigh, TROUSERS, hip, r_hip, knee, r_knee));
-        out.push(cone(shin, TROUSERS, knee, r_knee, ankle, r_ankle));
+        let (knee, ankle) = (on_floor(knee), on_floor(ankle));
+        let leg = |part: PersonPart, a: DVec3, ra: f64, b: DVec3, rb: f64| {
+            Primitive::round_cone(part.id(), TROUSERS, a, ra, b, rb)
+        };
+        out.push(leg(thigh, at(hip), r_hip, knee, r_knee));
+        out.push(leg(shin, knee, r_knee, ankle, r_ankle));
         let shoe_center = DVec3::new(SHOE_FORWARD_CM, y_ankle, floor + SHOE_RADII_CM.z);
-        out.push(ellipsoid(shoe, SHOES, shoe_center, SHOE_RADII_CM));
+        out.push(Primitive::ellipsoid(
+            shoe.id(),
+            SHOES,
+            on_floor(shoe_center),
+            standing.world_from_torso_rotation(),
+            SHOE_RADII_CM,
+        ));
     }
     out
 }
 
 #[cfg(test)]
-mod tests {
-    use super::super::Scene;
-    use super::*;
-    use crate::engine::camera::Ray;
-    use std::collections::HashSet;
-
-    #[test]
-    fn person_arms_follow_forward_kinematics_and_ids_are_unique() {
-        let shape = PersonShape::default();
-        let params = [40.0, 20.0, 10.0, 80.0, 100.0, 5.0, -20.0, 30.0];
-        let prims = person_primitives(&shape, &params);
-        let ids: HashSet<u32> = prims.iter().map(|p| p.id).collect();
-        assert_eq!(ids.len(), prims.len());
-        let scene = Scene {
-            objects: prims,
-            ..Scene::default()
-        };
-        for side in Side::BOTH {
-            let arm = pose::arm_in_world(&shape.skeleton, &shape.placement, &params, side);
-            // A ray at the elbow from 1 m out along the elbow's hinge axis (the arm's local
-            // Y, outward) meets the upper arm's tangent cone where it ends, at the axial
-            // distance rb / cos(phi) from the elbow.
-            let out = arm.upper_arm_rotation * (DVec3::Y * side.mirror());
-            let eye = arm.elbow_cm + out * 100.0;
-            let hit = scene
-                .first_hit(&Ray {
-                    origin_in_world: eye,
-                    dir_in_world: -out,
-                })
-                .expect("hit");
-            assert_eq!(hit.label, Label::Skin);
-            let [upper, fore, _] = PersonPart::arm(side);
-            assert!(hit.primitive_id == upper.id() || hit.primitive_id == fore.id());
-            let [ra, rb] = shape.upper_arm_radii_cm;
-            let sin_phi = (ra - rb) / shape.skeleton.upper_arm_cm;
-            let expected = 100.0 - rb / (1.0 - sin_phi * sin_phi).sqrt();
-            assert!(
-                (hit.distance_cm - expected).abs() < 1e-9,
-                "{}",
-                hit.distance_cm
-            );
-        }
-    }
-
-    #[test]
-    fn person_spans_floor_to_head_top() {
-        let shape = PersonShape::default();
-        let prims = person_primitives(&shape, &[0.0; 8]);
-        let lo = prims
-            .iter()
-            .map(|p| p.aabb().min_cm.z)
-            .fold(f64::INFINITY, f64::min);
-        let hi = prims
-            .iter()
-            .map(|p| p.aabb().max_cm.z)
-            .fold(f64::NEG_INFINITY, f64::max);
-        assert!(
-            (lo - FLOOR_Z_CM).abs() < 1e-9,
-            "feet on the floor, got {lo}"
-        );
-        assert!(
-            hi > shape.head_top_cm && hi < shape.head_top_cm + 3.0,
-            "hair just above the head"
-        );
-        let width = prims
-            .iter()
-            .filter(|p| p.id == PersonPart::Chest.id())
-            .map(|p| p.aabb().max_cm.y - p.aabb().min_cm.y)
-            .sum::<f64>();
-        assert!((width - 2.0 * shape.chest_half_width_cm).abs() < 1e-9);
-    }
-}
+mod tests;
