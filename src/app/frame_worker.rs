@@ -3,7 +3,12 @@
 //! with the frame it shows; the worker always takes the newest request (a slider drag sends
 //! many) and keeps its pipeline, redoing only what an edit touches
 //! ([`FramePipeline::reconfigure`]), so a threshold change reaches the volume in milliseconds.
+//!
+//! A camera whose image or silhouette cannot be used this frame is left out of the carve, as
+//! in tracking ([`FramePipeline::process_tolerant`]): the frame shows the volume of the other
+//! cameras and the faults, the camera's image shown black and its mask empty.
 
+use std::collections::HashMap;
 use std::hash::{Hash, Hasher};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -13,8 +18,10 @@ use std::time::Instant;
 use image::RgbImage;
 
 use crate::engine::carve::{Blame, Hull};
+use crate::engine::fault::{Fault, FaultKind};
 use crate::engine::frame_cache::FrameCache;
-use crate::engine::pipeline::{FrameMasks, FramePipeline};
+use crate::engine::mask::Mask;
+use crate::engine::pipeline::{FrameMasks, FramePipeline, MIN_CARVE_VIEWS, PipelineError};
 use crate::engine::project::Project;
 
 /// What the UI asks for.
@@ -30,11 +37,15 @@ pub struct Request {
 pub struct FrameData {
     pub generation: u64,
     pub frame: usize,
+    /// Every camera's image (black where it could not be read).
     pub images: Arc<Vec<RgbImage>>,
+    /// Every camera's masks (empty where there was no image).
     pub masks: Vec<FrameMasks>,
-    /// The carved volume, or why it could not be carved (e.g. an empty silhouette).
+    /// The carved volume, or why it could not be carved (too few cameras left).
     pub hull: Result<Hull, String>,
     pub blame: Vec<Blame>,
+    /// Cameras left out of the carve, and why (empty on a clean frame).
+    pub faults: Vec<Fault>,
     pub silhouette_ms: f64,
     pub carve_ms: f64,
 }
@@ -105,10 +116,55 @@ impl FrameWorker {
     }
 }
 
+/// Per camera, the fault that kept its image out (`None`: the image is good).
+type LoadFaults = Vec<Option<FaultKind>>;
+
 struct Cache {
     pipeline: Option<(PathBuf, FramePipeline)>,
-    /// Decoded frames around the one shown (bounded: long sequences stream).
+    /// Decoded frames around the one shown (bounded: long sequences stream); a camera whose
+    /// image could not be used holds a black stand-in.
     images: FrameCache,
+    /// The load faults of the cached frames that have any (by images key and frame): a
+    /// stand-in does not say why it stands in.
+    load_faults: HashMap<(u64, usize), LoadFaults>,
+}
+
+/// A frame's images with black stand-ins for the unusable ones, and the faults.
+fn with_stand_ins(
+    pipeline: &FramePipeline,
+    loaded: Vec<Result<RgbImage, FaultKind>>,
+) -> (Vec<RgbImage>, LoadFaults) {
+    loaded
+        .into_iter()
+        .zip(&pipeline.project.cameras)
+        .map(|(l, cam)| match l {
+            Ok(image) => (image, None),
+            Err(kind) => {
+                let [w, h] = cam.image_size_px;
+                (RgbImage::new(w, h), Some(kind))
+            }
+        })
+        .unzip()
+}
+
+/// The cameras' faults in words with what to do: `front: black, above: empty silhouette;
+/// check ...` (the frame-wide `too_few_views` left to the caller).
+pub fn faults_text(faults: &[Fault]) -> String {
+    let cameras: Vec<&Fault> = faults
+        .iter()
+        .filter(|f| f.kind != FaultKind::TooFewViews)
+        .collect();
+    let items: Vec<String> = cameras.iter().map(ToString::to_string).collect();
+    let silhouette = |k| matches!(k, FaultKind::EmptySilhouette | FaultKind::FullSilhouette);
+    let hint = match (
+        cameras.iter().any(|f| !silhouette(f.kind)),
+        cameras.iter().any(|f| silhouette(f.kind)),
+    ) {
+        (true, true) => "check those cameras' frame files, thresholds and backgrounds",
+        (true, false) => "check those cameras' frame files",
+        (false, _) => "check those cameras' thresholds and backgrounds",
+    };
+    format!("{}; {hint}", items.join(", "))
 }
 
 /// What a frame's decoded images depend on: the project file and every camera's image files.
@@ -125,6 +181,7 @@ fn serve(inbox: &Receiver<Request>, outbox: &Sender<Answer>) {
     let mut cache = Cache {
         pipeline: None,
         images: FrameCache::default(),
+        load_faults: HashMap::new(),
     };
     while let Ok(mut request) = inbox.recv() {
         // Only the newest request matters.
@@ -169,24 +226,80 @@ fn process(cache: &mut Cache, request: Request) -> Result<FrameData, String> {
         _ => FramePipeline::new(project, &path).map_err(|e| e.to_string())?,
     };
     let pipeline = &cache.pipeline.insert((path, pipeline)).1;
+    let mut loaded_faults = None;
     let images = cache
         .images
-        .get_or_load(key, frame, || pipeline.load_frame(frame))
+        .get_or_load(key, frame, || {
+            let (images, faults) = with_stand_ins(pipeline, pipeline.load_frame_tolerant(frame)?);
+            loaded_faults = Some(faults);
+            Ok::<_, PipelineError>(images)
+        })
         .map_err(|e| e.to_string())?;
+    cache.load_faults.retain(|(k, _), _| *k == key);
+    let load_faults = match loaded_faults {
+        Some(faults) => {
+            if faults.iter().any(Option::is_some) {
+                cache.load_faults.insert((key, frame), faults.clone());
+            } else {
+                cache.load_faults.remove(&(key, frame));
+            }
+            faults
+        }
+        None => cache
+            .load_faults
+            .get(&(key, frame))
+            .cloned()
+            .unwrap_or_else(|| vec![None; images.len()]),
+    };
     let t = Instant::now();
-    let masks = pipeline.silhouettes(&images).map_err(|e| e.to_string())?;
+    let usable: Vec<Option<&RgbImage>> = images
+        .iter()
+        .zip(&load_faults)
+        .map(|(image, fault)| fault.is_none().then_some(image))
+        .collect();
+    let masks = pipeline
+        .silhouettes_tolerant(&usable)
+        .map_err(|e| e.to_string())?;
     let silhouette_ms = t.elapsed().as_secs_f64() * 1e3;
     let t = Instant::now();
-    let hull = pipeline.carve(&masks).map_err(|e| e.to_string());
+    let faults = load_faults
+        .iter()
+        .zip(&pipeline.project.cameras)
+        .filter_map(|(f, cam)| f.map(|kind| Fault::new(cam.name.clone(), kind)))
+        .collect();
+    let outcome = pipeline
+        .carve_tolerant(masks, faults)
+        .map_err(|e| e.to_string())?;
     let carve_ms = t.elapsed().as_secs_f64() * 1e3;
-    let blame = if hull.is_ok() {
+    let blame = if outcome.hull.is_some() {
         pipeline
             .carver
-            .blame(&FrameMasks::views(&masks), &pipeline.project.carve)
+            .blame_partial(&outcome.views(), &pipeline.project.carve)
             .map_err(|e| e.to_string())?
     } else {
         Vec::new()
     };
+    let needed = pipeline.project.carve.min_views.max(MIN_CARVE_VIEWS);
+    let hull = outcome.hull.ok_or_else(|| {
+        format!(
+            "not carved, fewer than {needed} cameras left: {}",
+            faults_text(&outcome.faults)
+        )
+    });
+    let masks = outcome
+        .masks
+        .into_iter()
+        .zip(&pipeline.project.cameras)
+        .map(|(m, cam)| {
+            m.unwrap_or_else(|| {
+                let [w, h] = cam.image_size_px.map(|v| v as usize);
+                FrameMasks {
+                    carve: Mask::empty(w, h),
+                    skin: None,
+                }
+            })
+        })
+        .collect();
     Ok(FrameData {
         generation,
         frame,
@@ -194,6 +307,7 @@ fn process(cache: &mut Cache, request: Request) -> Result<FrameData, String> {
         masks,
         hull,
         blame,
+        faults: outcome.faults,
         silhouette_ms,
         carve_ms,
     })

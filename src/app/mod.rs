@@ -400,7 +400,14 @@ impl WorkbenchApp {
             match answer.result {
                 Ok(data) => {
                     self.textures = Some(FrameTextures::new(ctx, &data));
-                    self.frame_error = data.hull.as_ref().err().cloned();
+                    self.frame_error = match &data.hull {
+                        Err(e) => Some(e.clone()),
+                        Ok(_) if !data.faults.is_empty() => Some(format!(
+                            "carved without {}",
+                            frame_worker::faults_text(&data.faults)
+                        )),
+                        Ok(_) => None,
+                    };
                     self.frame_data = Some(data);
                 }
                 Err(e) => {

@@ -1,7 +1,9 @@
 //! The Track panel: run tracking over the sequence with the Kalman filter on, off, or both
 //! (a worker job with progress and Cancel), with the filter and fit settings; plot each
 //! parameter (on, off, truth), the match ratio with the threshold and the low-match frames
-//! shaded, and with truth the elbow/wrist error of both runs. Clicking a plot moves the
+//! shaded, and with truth the elbow/wrist error of both runs. Frames with a camera left out
+//! (a fault: missing, unreadable or black image, empty or full silhouette) are shaded too,
+//! in another colour, and counted by kind under the runs. Clicking a plot moves the
 //! timeline to that frame. The Kalman toggle picks the primary run (drawn solid, the other
 //! as a ghost). Exports CSV / JSON / BVH of the primary run.
 
@@ -13,6 +15,7 @@ use glam::DVec3;
 
 use super::document::Document;
 use super::jobs::Job;
+use crate::engine::fault::FaultTally;
 use crate::engine::filter::{Coefficients, Order, PoseFilterConfig, SigmaV};
 use crate::engine::fit::FitConfig;
 use crate::engine::fsutil;
@@ -29,6 +32,8 @@ const ON_COLOUR: Color32 = Color32::from_rgb(80, 170, 255);
 const OFF_COLOUR: Color32 = Color32::from_rgb(255, 140, 60);
 const TRUTH_COLOUR: Color32 = Color32::from_gray(200);
 const LOW_MATCH_FILL: Color32 = Color32::from_rgba_premultiplied(90, 20, 20, 60);
+/// Amber, apart from the low-match red: a fault is about the input, not the fit.
+const FAULT_FILL: Color32 = Color32::from_rgba_premultiplied(100, 75, 0, 60);
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum KalmanRuns {
@@ -139,8 +144,13 @@ impl TrackPanel {
                     })
                     .collect::<Vec<_>>()
                     .join("; ");
+                let faults = runs.first().map(fault_tally).unwrap_or_default();
                 self.result = Some(Tracked { generation, runs });
-                format!("tracked: {text}")
+                if faults.is_empty() {
+                    format!("tracked: {text}")
+                } else {
+                    format!("tracked: {text}; {}", faults.summary())
+                }
             }
             Err(e) => {
                 self.error = Some(e.clone());
@@ -219,6 +229,18 @@ impl TrackPanel {
             for run in &r.runs {
                 ui.label(run_summary(run, doc));
             }
+            // Every run carves the same volumes: the faults are the same in each. (Nothing
+            // when there are none.)
+            if let Some(run) = r.runs.first() {
+                let faults = fault_tally(run);
+                if !faults.is_empty() {
+                    ui.colored_label(
+                        ui.visuals().warn_fg_color,
+                        format!("{}: those cameras were left out", faults.summary()),
+                    )
+                    .on_hover_text("Shaded amber in the plots; listed per frame in the exports");
+                }
+            }
             ui.separator();
             ui.label("Export the primary run");
             ui.horizontal(|ui| {
@@ -271,6 +293,7 @@ impl TrackPanel {
                     .collect()
             })
             .unwrap_or_default();
+        let faulted: Vec<usize> = runs.first().map(fault_frames).unwrap_or_default();
         let mut plot = |ui: &mut egui::Ui,
                         id: &str,
                         y_label: &str,
@@ -285,6 +308,9 @@ impl TrackPanel {
                 .show(ui, |plot_ui| {
                     for span in spans(&low) {
                         plot_ui.span(Span::new("low match", span).fill(LOW_MATCH_FILL));
+                    }
+                    for span in spans(&faulted) {
+                        plot_ui.span(Span::new("camera fault", span).fill(FAULT_FILL));
                     }
                     for line in lines {
                         plot_ui.line(line);
@@ -357,6 +383,19 @@ impl TrackPanel {
         self.param_plot = param_plot;
         goto.map_or(Command::None, Command::GoTo)
     }
+}
+
+/// Frames of a run with any fault, in order.
+fn fault_frames(run: &TrackRun) -> Vec<usize> {
+    run.frames
+        .iter()
+        .filter(|f| !f.faults.is_empty())
+        .map(|f| f.index)
+        .collect()
+}
+
+fn fault_tally(run: &TrackRun) -> FaultTally {
+    FaultTally::of(run.frames.iter().map(|f| f.faults.as_slice()))
 }
 
 fn run_colour(run: &TrackRun) -> Color32 {

@@ -201,6 +201,12 @@ impl VolumePanel {
         match data.map(|d| (d, &d.hull)) {
             Some((d, Ok(hull))) => {
                 ui.label(format!("Frame {}: {} voxels carved", d.frame, hull.count()));
+                if !d.faults.is_empty() {
+                    ui.colored_label(
+                        ui.visuals().warn_fg_color,
+                        format!("left out: {}", super::frame_worker::faults_text(&d.faults)),
+                    );
+                }
                 if let Some(skin) = &hull.skin {
                     ui.label(format!(
                         "{} of them seen as skin (the arm volume)",

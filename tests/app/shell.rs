@@ -1,11 +1,17 @@
-//! The shell: undo/redo of edits, the autosave and its restore offer, Save As.
+//! The shell: undo/redo of edits, the autosave and its restore offer, Save As, a frame with a
+//! bad camera image.
+
+use std::path::Path;
 
 use egui_kittest::kittest::Queryable;
+use image::RgbImage;
 use voxarm::app::document::autosave_path;
 use voxarm::app::{Panel, WorkbenchApp};
+use voxarm::engine::fault::{Fault, FaultKind};
+use voxarm::engine::pipeline::{CameraImage, camera_image_path};
 use voxarm::engine::project::Project;
 
-use super::common::{click_at, doc, harness, project_copy, show_panel, wait_for_frame};
+use super::common::{click_at, doc, harness, project_copy, show_panel, studio_dir, wait_for_frame};
 
 fn click_of(app: &WorkbenchApp, point: &str) -> Option<[f64; 2]> {
     app.doc.as_ref()?.project.cameras[0]
@@ -167,4 +173,53 @@ fn looking_at_every_panel_edits_nothing() {
         );
         assert!(!d.can_undo(), "showing {panel:?} recorded an edit");
     }
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).expect("make the folder");
+    for entry in std::fs::read_dir(from).expect("read the folder").flatten() {
+        let target = to.join(entry.file_name());
+        if entry.path().is_dir() {
+            copy_dir(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), &target).expect("copy a file");
+        }
+    }
+}
+
+#[test]
+fn a_black_frame_is_carved_from_the_other_cameras_and_said_in_the_status_bar() {
+    // A copy of the studio where camera 0 dropped frame 0: a black image.
+    let dir = std::env::temp_dir().join(format!("voxarm-app-fault-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    copy_dir(studio_dir(), &dir);
+    let path = dir.join("project.json");
+    let _ = std::fs::remove_file(autosave_path(&path));
+    let project = Project::load(&path).expect("the studio project");
+    let name = project.cameras[0].name.clone();
+    let file = camera_image_path(&path, &project.cameras[0].images, CameraImage::Frame(0))
+        .expect("camera 0 has frames");
+    let [w, h] = project.cameras[0].image_size_px;
+    RgbImage::new(w, h)
+        .save(&file)
+        .expect("write the black frame");
+    let mut harness = harness(&path);
+    wait_for_frame(&mut harness);
+    let app = harness.state();
+    let data = app.frame_data.as_ref().expect("processed");
+    assert_eq!(
+        data.faults,
+        vec![Fault::new(name.clone(), FaultKind::Black)]
+    );
+    assert!(
+        data.hull.as_ref().is_ok_and(|h| h.count() > 0),
+        "{:?}",
+        data.hull.as_ref().err()
+    );
+    let note = app.frame_error.clone().unwrap_or_default();
+    assert!(
+        note.contains(&format!("carved without {name}: black")),
+        "{note}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -2,6 +2,7 @@
 
 use egui_kittest::kittest::Queryable;
 use voxarm::app::{Panel, WorkbenchApp};
+use voxarm::engine::fault::{Fault, FaultKind};
 
 use super::common::{STUDIO_FRAMES, harness, show_panel, studio_dir, wait_until};
 
@@ -55,4 +56,32 @@ fn clicking_a_plot_jumps_the_timeline_to_that_frame() {
     let pos = transform.position_from_point(&egui_plot::PlotPoint::new(target as f64, y));
     super::common::click_at(&mut harness, pos);
     assert_eq!(harness.state().timeline.frame, target);
+}
+
+#[test]
+fn fault_frames_are_counted_under_the_runs() {
+    let mut harness = tracked();
+    assert!(
+        harness.query_by_label_contains("with faults").is_none(),
+        "a clean studio has none"
+    );
+    // Faults as the tracker records them, on two frames of every run.
+    let name = harness.state().doc.as_ref().expect("open").project.cameras[0]
+        .name
+        .clone();
+    if let Some(result) = harness.state_mut().track.result.as_mut() {
+        for run in &mut result.runs {
+            run.frames[2].faults = vec![Fault::new(name.clone(), FaultKind::Black)];
+            run.frames[3].faults = vec![
+                Fault::new(name.clone(), FaultKind::Missing),
+                Fault::too_few_views(),
+            ];
+        }
+    }
+    harness.run();
+    let label = "2 frames with faults (1 missing, 1 black, 1 too few views)";
+    assert!(
+        harness.query_by_label_contains(label).is_some(),
+        "the summary counts the frames and each kind"
+    );
 }

@@ -43,6 +43,11 @@ pub struct FrameOutcome {
 }
 
 impl FrameOutcome {
+    /// The hull and the faults, without the masks: what the tracking loop keeps of a frame.
+    pub fn into_hull(self) -> (Option<Hull>, Vec<Fault>) {
+        (self.hull, self.faults)
+    }
+
     /// The carver's view of the cameras that went into the carve (`None`: left out), for
     /// [`crate::engine::carve::Carver::blame_partial`].
     pub fn views(&self) -> Vec<Option<CameraMasks<'_>>> {
