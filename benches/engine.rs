@@ -8,10 +8,11 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use voxarm::engine::calib::{self, CalibConfig, Correspondence, Method};
 use voxarm::engine::camera::{RadialDistortion, matrix_to_rows};
 use voxarm::engine::fit;
-use voxarm::engine::model::MatchScorer;
 use voxarm::engine::pipeline::FramePipeline;
+use voxarm::engine::pose::BodyPose;
 use voxarm::engine::project::Project;
 use voxarm::engine::rig;
+use voxarm::engine::score::FrameScorer;
 use voxarm::engine::studio::{self, StudioConfig};
 use voxarm::engine::target::Target;
 use voxarm::engine::voxel::Grid;
@@ -81,9 +82,13 @@ fn stages(c: &mut Criterion) {
     let project = &pipeline.project;
     let initial = project.initial_pose.unwrap();
     let target = hull.skin.as_ref().unwrap_or(&hull.set);
-    let scorer = MatchScorer::new(&project.model, initial.placement, hull.grid, target);
-    c.bench_function("fit_8dof_from_nearby", |b| {
-        b.iter(|| fit::fit(&scorer, &initial.params_deg, &project.fit));
+    let scorer = FrameScorer::new(&project.model, hull.grid, &hull.set, target);
+    let start = BodyPose {
+        placement: initial.placement,
+        params_deg: initial.params_deg,
+    };
+    c.bench_function("fit_body_from_nearby", |b| {
+        b.iter(|| fit::fit(&scorer, &start, &project.fit));
     });
     let _ = std::fs::remove_dir_all(dir);
 }

@@ -10,9 +10,10 @@ use super::document::Document;
 use super::frame_worker::FrameData;
 use super::views::{self, FrameTextures, MaskView, PART_COLOURS};
 use crate::engine::fit::{self, FitResult};
-use crate::engine::model::{ArmModel, MatchScorer, Part};
+use crate::engine::model::{ArmModel, Part};
 use crate::engine::pose::PARAM_NAMES;
 use crate::engine::project::{InitialPose, Project};
+use crate::engine::score::FrameScorer;
 
 /// Width of the settings column, points.
 pub const SIDE_WIDTH: f32 = 340.0;
@@ -57,21 +58,21 @@ fn refine(doc: &mut Document, data: Option<&FrameData>) -> String {
         return "Refine needs a pose to start from: set one first".into();
     };
     let Some(result) = evaluate(&doc.project, data, |scorer, project| {
-        fit::fit(scorer, &pose.params_deg, &project.fit)
+        fit::fit(scorer, &pose.body(), &project.fit)
     }) else {
         return "Refine needs the carved volume of this frame: wait for it or fix the error shown"
             .into();
     };
     let before = evaluate(&doc.project, data, |scorer, project| {
-        fit::evaluate(scorer, &pose.params_deg, &project.fit)
+        fit::evaluate(scorer, &pose.body(), &project.fit)
     })
     .map_or(0.0, |r| r.combined);
     let frame = data.map_or(pose.frame, |d| d.frame);
     doc.edit("refine", |p| {
         p.initial_pose = Some(InitialPose {
             frame,
+            placement: result.placement,
             params_deg: result.params_deg,
-            ..pose
         });
     });
     format!(
@@ -85,12 +86,12 @@ fn refine(doc: &mut Document, data: Option<&FrameData>) -> String {
 fn evaluate(
     project: &Project,
     data: Option<&FrameData>,
-    f: impl FnOnce(&MatchScorer<'_>, &Project) -> FitResult,
+    f: impl FnOnce(&FrameScorer<'_>, &Project) -> FitResult,
 ) -> Option<FitResult> {
-    let pose = project.initial_pose?;
     let hull = data?.hull.as_ref().ok()?;
     let target = hull.skin.as_ref().unwrap_or(&hull.set);
-    let scorer = MatchScorer::new(&project.model, pose.placement, hull.grid, target);
+    let scorer = FrameScorer::new(&project.model, hull.grid, &hull.set, target)
+        .with_weights(project.fit.weights);
     Some(f(&scorer, project))
 }
 
@@ -98,7 +99,7 @@ fn evaluate(
 pub fn current_match(project: &Project, data: Option<&FrameData>) -> Option<FitResult> {
     let pose = project.initial_pose?;
     evaluate(project, data, |scorer, p| {
-        fit::evaluate(scorer, &pose.params_deg, &p.fit)
+        fit::evaluate(scorer, &pose.body(), &p.fit)
     })
 }
 
@@ -153,6 +154,21 @@ impl PosePanel {
         });
         ui.add(egui::Slider::new(&mut edited.placement.yaw_deg, -180.0..=180.0).text("yaw"));
         let model = &doc.project.model;
+        let lean = model.lean_limits_deg;
+        ui.add(
+            egui::Slider::new(
+                &mut edited.placement.lean_forward_deg,
+                lean.forward[0]..=lean.forward[1],
+            )
+            .text("lean forward"),
+        );
+        ui.add(
+            egui::Slider::new(
+                &mut edited.placement.lean_side_deg,
+                lean.side[0]..=lean.side[1],
+            )
+            .text("lean to the left"),
+        );
         for (side, range) in [("Left arm", 0..4), ("Right arm", 4..8)] {
             ui.separator();
             ui.label(side);

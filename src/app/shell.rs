@@ -345,16 +345,16 @@ impl WorkbenchApp {
                             }
                         });
                     });
-                let placement = doc.project.initial_pose.map(|p| p.placement);
-                let primary = self
+                let pose = self
                     .track
                     .primary()
                     .and_then(|r| track::TrackPanel::pose_at(r, frame));
+                // The other run is drawn on the primary's torso.
                 let ghost = self
                     .track
                     .secondary()
-                    .and_then(|r| track::TrackPanel::pose_at(r, frame));
-                let pose = placement.zip(primary);
+                    .and_then(|r| track::TrackPanel::pose_at(r, frame))
+                    .map(|(_, params)| params);
                 egui::Panel::right("track_view")
                     .default_size(ui.available_width() * 0.5)
                     .show(ui, |ui| self.volume.view_ui(ui, doc, data, pose, ghost));

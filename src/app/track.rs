@@ -20,7 +20,7 @@ use crate::engine::filter::{Coefficients, Order, PoseFilterConfig, SigmaV};
 use crate::engine::fit::FitConfig;
 use crate::engine::fsutil;
 use crate::engine::pipeline::FramePipeline;
-use crate::engine::pose::{PARAM_COUNT, PARAM_NAMES, Side};
+use crate::engine::pose::{PARAM_COUNT, PARAM_NAMES, Side, TorsoPlacement};
 use crate::engine::project::Project;
 use crate::engine::track::{self, TrackFrame, TrackRun, export};
 
@@ -178,11 +178,12 @@ impl TrackPanel {
     }
 
     /// The pose of a run at a frame.
-    pub fn pose_at(run: &TrackRun, frame: usize) -> Option<[f64; PARAM_COUNT]> {
+    /// The run's torso and arm angles at `frame`.
+    pub fn pose_at(run: &TrackRun, frame: usize) -> Option<(TorsoPlacement, [f64; PARAM_COUNT])> {
         run.frames
             .iter()
             .find(|f| f.index == frame)
-            .map(|f| f.params_deg)
+            .map(|f| (f.placement, f.params_deg))
     }
 
     pub fn side_ui(&mut self, ui: &mut egui::Ui, doc: &Document) -> Command {
@@ -545,20 +546,12 @@ pub fn export_run(
         ExportFormat::Csv => export::csv(run),
         ExportFormat::SummaryCsv => export::summary_csv(run),
         ExportFormat::Json => serde_json::to_string_pretty(run)?,
-        ExportFormat::Bvh => {
-            let Some(initial) = project.initial_pose else {
-                anyhow::bail!(
-                    "the project has no initial pose (its torso placement) for the BVH root"
-                );
-            };
-            export::bvh(
-                run,
-                &project.model,
-                &initial.placement,
-                project.fps.unwrap_or(30.0),
-            )
-            .write()
-        }
+        ExportFormat::Bvh => export::bvh(
+            run,
+            &project.model,
+            project.fps.unwrap_or(crate::engine::track::DEFAULT_FPS),
+        )
+        .write(),
     };
     fsutil::write_atomic(path, text.as_bytes())?;
     Ok(())

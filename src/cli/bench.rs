@@ -13,9 +13,10 @@ use super::Outcome;
 use crate::engine::filter::PoseFilter;
 use crate::engine::fit;
 use crate::engine::frame_cache::FrameCache;
-use crate::engine::model::MatchScorer;
 use crate::engine::pipeline::FramePipeline;
+use crate::engine::pose::BodyPose;
 use crate::engine::project::Project;
+use crate::engine::score::FrameScorer;
 use crate::engine::track::median;
 
 /// Frames run untimed first (caches, thread pool, page faults).
@@ -127,7 +128,7 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     // initial pose (or the zero pose when the project has none).
     let project = &pipeline.project;
     let initial = project.initial_pose;
-    let placement = initial.map(|p| p.placement).unwrap_or_default();
+    let mut placement = initial.map(|p| p.placement).unwrap_or_default();
     let mut filter = PoseFilter::new(&project.filter)?;
     filter.step(Some(initial.map_or([0.0; 8], |p| p.params_deg)));
     for (k, images) in frames.iter().enumerate() {
@@ -142,8 +143,13 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         let p = ms_since(t);
         let t = Instant::now();
         let target = hull.skin.as_ref().unwrap_or(&hull.set);
-        let scorer = MatchScorer::new(&project.model, placement, hull.grid, target);
+        let scorer = FrameScorer::new(&project.model, hull.grid, &hull.set, target);
+        let start = BodyPose {
+            placement,
+            params_deg: start,
+        };
         let result = fit::fit(&scorer, &start, &project.fit);
+        placement = result.placement;
         let f = ms_since(t);
         let t = Instant::now();
         filter.step((!result.low_match).then_some(result.params_deg));

@@ -7,7 +7,6 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
-use anyhow::Context;
 use serde_json::json;
 
 use super::Outcome;
@@ -66,7 +65,6 @@ fn write_outputs(args: &Args, project: &Project, runs: &[TrackRun]) -> anyhow::R
         fsutil::write_atomic(path, text.as_bytes())?;
         return Ok(());
     }
-    let initial = project.initial_pose.context("no initial pose")?;
     for run in runs {
         let target = if run.kalman || runs.len() == 1 {
             path.clone()
@@ -78,8 +76,7 @@ fn write_outputs(args: &Args, project: &Project, runs: &[TrackRun]) -> anyhow::R
             "bvh" => export::bvh(
                 run,
                 &project.model,
-                &initial.placement,
-                project.fps.unwrap_or(30.0),
+                project.fps.unwrap_or(crate::engine::track::DEFAULT_FPS),
             )
             .write(),
             _ => anyhow::bail!(

@@ -1,16 +1,33 @@
-//! Fitting the arm model to a carved volume near a starting pose (paper Fig. 6).
+//! Fitting the body model to a carved volume near a starting pose (paper Fig. 6).
 //!
-//! Hierarchical along the tree, per arm: the upper arm's flexion and abduction by its own
-//! ratio; then the forearm's twist and elbow by the forearm's ratio; then all 4 together by the
-//! arm's pooled ratio (a local polish). Each search is coarse-to-fine over quantised angles
-//! (steps halve down to `step_deg`, the paper's quantisation error) within the joint limits.
-//! Among equal scores the pose closest to the start wins, so unobservable parameters (twist of
-//! a straight arm) stay put instead of wandering. The two arms are fitted in parallel.
+//! Torso first, then the arms (the hierarchy of the classic voxel trackers):
+//! - the torso's 6 parameters (position, yaw, forward and sideways lean) by coordinate
+//!   descent on the torso's two-sided score, steps halving from `torso_coarse_step_cm` (and
+//!   twice as many degrees: a degree of lean moves the head, 70 cm up, by about 1.2 cm) to
+//!   `torso_step_cm`; skipped when the model's torso is `fixed`;
+//! - per arm, hierarchically along the tree: the upper arm's flexion and abduction by its own
+//!   score; then the forearm's twist and elbow by the forearm's; then all 4 together by the
+//!   arm's pooled score (a local polish). Each search is coarse-to-fine over quantised
+//!   angles (steps halve down to `step_deg`, the paper's quantisation error) within the joint
+//!   limits. A *wide* search (an arm the prediction carried too long) starts at
+//!   `wide_step_deg` and reaches `wide_reach` steps each way.
+//! - the two arms are fitted in parallel against the voxels the torso leaves unexplained;
+//!   with the two-sided criterion each is then polished again with the other arm's voxels
+//!   explained too, so two arms never claim the same voxels.
+//!
+//! Among equal scores the pose closest to the start wins, so unobservable parameters (twist
+//! of a straight arm) stay put instead of wandering. The criterion is [`super::score`]'s.
 
 use serde::{Deserialize, Serialize};
 
-use super::model::{MatchScorer, Part};
-use super::pose::{PARAM_COUNT, Side};
+use super::model::Part;
+use super::pose::{
+    ArmAngles, BodyPose, PARAM_COUNT, Side, TORSO_PARAM_COUNT, TorsoPlacement,
+    angles_from_directions, arm_in_world,
+};
+use super::score::{Counts, Criterion, FrameScorer, ScoreWeights, arm_parts};
+use super::voxel::VoxelSet;
+use crate::engine::body::TorsoMode;
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -23,6 +40,25 @@ pub struct FitConfig {
     pub threshold: f64,
     /// Rounds of the joint 4-DOF polish per arm.
     pub polish_rounds: usize,
+    /// What the search maximises.
+    pub criterion: Criterion,
+    pub weights: ScoreWeights,
+    /// Final and first position step of the torso search (cm); angles step twice as many
+    /// degrees.
+    pub torso_step_cm: f64,
+    pub torso_coarse_step_cm: f64,
+    /// Coordinate-descent rounds per level of the torso search.
+    pub torso_rounds: usize,
+    /// Cost of moving the torso away from where its search started, per squared unit (1 cm,
+    /// see `STAY_UNITS` for the angles)
+    /// in coarse torso samples: where the hull leaves the trunk room to slide (the model
+    /// sits inside the body), it stays put. 8: a centimetre costs 64 voxels of evidence at
+    /// 1 cm, a third of a percent of the trunk; a torso that really moved by one uncovers
+    /// far more.
+    pub torso_stay_samples: f64,
+    /// First step of a wide arm search (deg) and how many steps it reaches each way.
+    pub wide_step_deg: f64,
+    pub wide_reach: usize,
 }
 
 impl Default for FitConfig {
@@ -30,13 +66,25 @@ impl Default for FitConfig {
     /// The coarse 8 deg step with 4 levels reaches +-30 deg from the start, more than an arm
     /// moves in one frame at 30 fps (900 deg/s). Threshold 0.75: a part lying in its limb is
     /// carved all through (ratio ~1 minus silhouette noise at the rim); one radius off, half
-    /// of it leaves the limb.
+    /// of it leaves the limb. Torso from 4 cm down to 0.5 cm (half a voxel), 3 rounds a
+    /// level (position and lean trade against each other). A wide search steps 20 deg, 4
+    /// steps each way: +-80 deg, the swing of a fast arm over the default 0.3 s of
+    /// prediction, at the spacing where the coarse levels still see an arm (20 deg moves
+    /// the elbow 10 cm, about two arm radii).
     fn default() -> Self {
         Self {
             step_deg: 1.0,
             coarse_step_deg: 8.0,
             threshold: 0.75,
             polish_rounds: 2,
+            criterion: Criterion::TwoSided,
+            weights: ScoreWeights::default(),
+            torso_step_cm: 0.5,
+            torso_coarse_step_cm: 4.0,
+            torso_rounds: 3,
+            torso_stay_samples: 8.0,
+            wide_step_deg: 20.0,
+            wide_reach: 4,
         }
     }
 }
@@ -44,83 +92,108 @@ impl Default for FitConfig {
 /// A fitted pose and how well it matches.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct FitResult {
+    pub placement: TorsoPlacement,
     pub params_deg: [f64; PARAM_COUNT],
-    /// Per-part ratios in [`Part::ALL`] order.
+    /// Per-part ratios (eq. 6) in [`Part::ALL`] order.
     pub ratios: [f64; 4],
-    /// Matched share of all parts' samples.
+    /// Matched share of all arm parts' samples (eq. 6 pooled).
     pub combined: f64,
+    /// The whole pose's two-sided score ([`FrameScorer::pose_score`]).
+    pub score: f64,
     pub low_match: bool,
 }
+
+impl FitResult {
+    pub fn pose(&self) -> BodyPose {
+        BodyPose {
+            placement: self.placement,
+            params_deg: self.params_deg,
+        }
+    }
+}
+
+/// What to search in one frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FitOptions {
+    /// Per arm (left, right): search wide instead of near the start.
+    pub wide: [bool; 2],
+    /// Keep the torso at the start's placement even when the model tracks it.
+    pub hold_torso: bool,
+}
+
+/// What counts as one unit of torso motion for the stay penalty: what moves the body's
+/// surface by about 1 cm. Position 1 cm; yaw 4 deg (the shoulder girdle's ends, 14 cm out);
+/// lean 1 deg (the head top, 70 cm above the waist).
+const STAY_UNITS: [f64; TORSO_PARAM_COUNT] = [1.0, 1.0, 1.0, 4.0, 1.0, 1.0];
 
 /// Penalty per squared degree away from the start: breaks ties, never outweighs a voxel.
 const STAY_PENALTY: f64 = 1e-7;
 
 struct ArmSearch<'s, 'a> {
-    scorer: &'s MatchScorer<'a>,
+    scorer: &'s FrameScorer<'a>,
+    config: &'s FitConfig,
     side: Side,
     start: [f64; 4],
     limits: [[f64; 2]; 4],
-    base: [f64; PARAM_COUNT],
+    base: BodyPose,
+    /// Voxels already accounted for (two-sided criterion).
+    explained: Option<&'s VoxelSet>,
 }
 
 impl ArmSearch<'_, '_> {
     fn full(&self, arm: &[f64; 4]) -> [f64; PARAM_COUNT] {
-        let mut p = self.base;
+        let mut p = self.base.params_deg;
         p[self.side.offset()..self.side.offset() + 4].copy_from_slice(arm);
         p
     }
 
-    /// Matched and total samples of this arm's parts (`which`: upper, forearm).
-    fn counts(&self, arm: &[f64; 4], upper: bool, fore: bool, coarse: bool) -> (usize, usize) {
+    fn counts(&self, arm: &[f64; 4], upper: bool, fore: bool, coarse: bool) -> Counts {
         let poses = self
             .scorer
             .model
-            .part_poses(&self.scorer.placement, &self.full(arm));
-        let (u, f) = match self.side {
-            Side::Left => (Part::LeftUpperArm, Part::LeftForearm),
-            Side::Right => (Part::RightUpperArm, Part::RightForearm),
-        };
-        let mut total = (0, 0);
+            .part_poses(&self.base.placement, &self.full(arm));
+        let [u, f] = arm_parts(self.side);
+        let mut total = Counts::default();
         for (part, on) in [(u, upper), (f, fore)] {
             if on {
-                let pose = &poses[part as usize];
-                let (m, n) = if coarse {
-                    self.scorer.part_counts_coarse(part, pose)
-                } else {
-                    self.scorer.part_counts(part, pose)
-                };
-                total.0 += m;
-                total.1 += n;
+                total.add(self.scorer.part_counts(
+                    part,
+                    &poses[part as usize],
+                    self.explained,
+                    coarse,
+                ));
             }
         }
         total
     }
 
     fn score(&self, arm: &[f64; 4], upper: bool, fore: bool, coarse: bool) -> f64 {
-        let (m, n) = self.counts(arm, upper, fore, coarse);
-        let ratio = if n == 0 { 0.0 } else { m as f64 / n as f64 };
+        let c = self.counts(arm, upper, fore, coarse);
+        let value = match self.config.criterion {
+            Criterion::Paper => c.ratio(),
+            Criterion::TwoSided => c.two_sided(&self.config.weights),
+        };
         let moved: f64 = arm
             .iter()
             .zip(&self.start)
             .map(|(a, s)| (a - s).powi(2))
             .sum();
-        ratio - STAY_PENALTY * moved
+        value - STAY_PENALTY * moved
     }
 
-    /// Coarse-to-fine search over the parameters `dims` (indices into the arm's 4): +-2
+    /// Coarse-to-fine search over the parameters `dims` (indices into the arm's 4): `reach`
     /// steps at the coarsest level, then +-1 step per halving (the optimum lies within one
     /// finer step of the coarser level's best). Levels coarser than twice the final step
     /// score on the coarse sample lattice.
-    fn search(
-        &self,
-        arm: &mut [f64; 4],
-        dims: &[usize],
-        upper: bool,
-        fore: bool,
-        config: &FitConfig,
-    ) {
-        let mut step = config.coarse_step_deg.max(config.step_deg);
-        let mut reach = 2.0;
+    fn search(&self, arm: &mut [f64; 4], dims: &[usize], parts: (bool, bool), wide: bool) {
+        let config = self.config;
+        let (upper, fore) = parts;
+        let (mut step, mut reach) = if wide {
+            (config.wide_step_deg, config.wide_reach as f64)
+        } else {
+            (config.coarse_step_deg, 2.0)
+        };
+        step = step.max(config.step_deg);
         loop {
             let coarse = step > 2.0 * config.step_deg;
             let centre = *arm;
@@ -150,8 +223,9 @@ impl ArmSearch<'_, '_> {
         }
     }
 
-    /// Coordinate polish of all 4 at the final step with the pooled ratio.
-    fn polish(&self, arm: &mut [f64; 4], config: &FitConfig) {
+    /// Coordinate polish of all 4 at the final step with the pooled score.
+    fn polish(&self, arm: &mut [f64; 4]) {
+        let config = self.config;
         let mut best = self.score(arm, true, true, false);
         for _ in 0..config.polish_rounds {
             let mut improved = false;
@@ -174,48 +248,239 @@ impl ArmSearch<'_, '_> {
         }
     }
 
-    fn run(&self, config: &FitConfig) -> [f64; 4] {
+    fn run(&self, wide: bool) -> [f64; 4] {
         let mut arm = self.start;
-        self.search(&mut arm, &[0, 1], true, false, config);
-        self.search(&mut arm, &[2, 3], false, true, config);
-        self.polish(&mut arm, config);
+        self.search(&mut arm, &[0, 1], (true, false), wide);
+        self.search(&mut arm, &[2, 3], (false, true), wide);
+        self.polish(&mut arm);
         arm
     }
 }
 
-/// Fits both arms near `start` (clamped into the limits first).
-pub fn fit(scorer: &MatchScorer<'_>, start: &[f64; PARAM_COUNT], config: &FitConfig) -> FitResult {
-    let mut base = *start;
-    scorer.model.clamp(&mut base);
-    let limits = scorer.model.limits_deg.per_arm();
-    let arm_start = |side: Side| {
-        let o = side.offset();
-        [base[o], base[o + 1], base[o + 2], base[o + 3]]
-    };
-    let search = |side| ArmSearch {
+fn arm_search<'s, 'a>(
+    scorer: &'s FrameScorer<'a>,
+    config: &'s FitConfig,
+    side: Side,
+    base: BodyPose,
+    explained: Option<&'s VoxelSet>,
+) -> ArmSearch<'s, 'a> {
+    ArmSearch {
         scorer,
+        config,
         side,
-        start: arm_start(side),
-        limits,
+        start: arm_of(&base.params_deg, side),
+        limits: scorer.model.limits_deg.per_arm(),
         base,
-    };
-    let (left, right) = rayon::join(
-        || search(Side::Left).run(config),
-        || search(Side::Right).run(config),
-    );
-    let mut params = base;
-    params[0..4].copy_from_slice(&left);
-    params[4..8].copy_from_slice(&right);
-    evaluate(scorer, &params, config)
+        explained,
+    }
 }
 
-/// The ratios of a given pose, without searching.
-pub fn evaluate(
-    scorer: &MatchScorer<'_>,
-    params: &[f64; PARAM_COUNT],
+fn arm_of(params: &[f64; PARAM_COUNT], side: Side) -> [f64; 4] {
+    let o = side.offset();
+    [params[o], params[o + 1], params[o + 2], params[o + 3]]
+}
+
+/// Coordinate descent of the torso's 6 parameters on its own score (module docs).
+pub fn fit_torso(
+    scorer: &FrameScorer<'_>,
+    start: &TorsoPlacement,
     config: &FitConfig,
+) -> TorsoPlacement {
+    let score = |p: &TorsoPlacement| scorer.torso_score(p, true);
+    descend_torso(scorer, start, config.torso_coarse_step_cm, config, score)
+}
+
+/// The torso again with the fitted arms on it, each arm keeping its segments' directions in
+/// the world (its angles re-solved for every torso candidate, within the limits): the arms'
+/// voxels pin the shoulders, which the trunk alone leaves loose where the hull is fat (the
+/// back, which no camera of a frontal rig sees), and the yaw, which a twisting trunk barely
+/// shows. Returns the torso and the arm angles that go with it.
+fn refine_torso_with_arms(
+    scorer: &FrameScorer<'_>,
+    pose: &BodyPose,
+    explained: &VoxelSet,
+    config: &FitConfig,
+) -> BodyPose {
+    let model = scorer.model;
+    let w = &config.weights;
+    let n_body = scorer.body_sample_count(true) as f64;
+    let world_dirs = Side::BOTH.map(|side| {
+        let a = arm_in_world(&model.skeleton, &pose.placement, &pose.params_deg, side);
+        (a.elbow_cm - a.shoulder_cm, a.wrist_cm - a.elbow_cm)
+    });
+    let arms_for = |p: &TorsoPlacement| {
+        let torso_from_world = p.world_from_torso_rotation().transpose();
+        let mut params = pose.params_deg;
+        for (i, side) in Side::BOTH.into_iter().enumerate() {
+            let previous = ArmAngles::from_params(&pose.params_deg, side);
+            let (u, v) = world_dirs[i];
+            if let Some(a) = angles_from_directions(
+                side,
+                torso_from_world * u,
+                torso_from_world * v,
+                previous.twist_deg,
+            ) {
+                a.write_to(&mut params, side);
+            }
+        }
+        model.clamp(&mut params);
+        params
+    };
+    let score = |p: &TorsoPlacement| {
+        let mut total = scorer.torso_score(p, true) * n_body;
+        let mut samples = n_body;
+        let poses = model.part_poses(p, &arms_for(p));
+        for part in Part::ALL {
+            let c = scorer.part_counts(part, &poses[part as usize], Some(explained), true);
+            total += c.explained_new as f64 - w.miss * c.missed as f64;
+            samples += c.total as f64;
+        }
+        total / samples.max(1.0)
+    };
+    // Small steps only: arms fitted to a wrong torso must not swing it far.
+    let first = 2.0 * config.torso_step_cm;
+    let placement = descend_torso(scorer, &pose.placement, first, config, score);
+    if placement == pose.placement {
+        return *pose;
+    }
+    BodyPose {
+        placement,
+        params_deg: arms_for(&placement),
+    }
+}
+
+fn descend_torso(
+    scorer: &FrameScorer<'_>,
+    start: &TorsoPlacement,
+    first_step_cm: f64,
+    config: &FitConfig,
+    score: impl Fn(&TorsoPlacement) -> f64,
+) -> TorsoPlacement {
+    let model = scorer.model;
+    let mut current = *start;
+    model.clamp_torso(&mut current);
+    let origin = current.params();
+    let stay = config.torso_stay_samples / scorer.body_sample_count(true).max(1) as f64;
+    let score = |p: &TorsoPlacement| {
+        let moved: f64 = p
+            .params()
+            .iter()
+            .zip(&origin)
+            .enumerate()
+            .map(|(d, (a, b))| ((a - b) / STAY_UNITS[d]).powi(2))
+            .sum();
+        score(p) - stay * moved
+    };
+    let mut best = score(&current);
+    let mut step_cm = first_step_cm.max(config.torso_step_cm);
+    loop {
+        for _ in 0..config.torso_rounds {
+            let mut improved = false;
+            for d in 0..TORSO_PARAM_COUNT {
+                // Position in cm, angles in degrees at twice the number.
+                let step = if d < 3 { step_cm } else { 2.0 * step_cm };
+                for dir in [-1.0, 1.0] {
+                    let mut p = current.params();
+                    p[d] += dir * step;
+                    let mut candidate = current.with_params(&p);
+                    model.clamp_torso(&mut candidate);
+                    let s = score(&candidate);
+                    if s > best {
+                        best = s;
+                        current = candidate;
+                        improved = true;
+                    }
+                }
+            }
+            if !improved {
+                break;
+            }
+        }
+        if step_cm <= config.torso_step_cm {
+            break;
+        }
+        step_cm = (step_cm / 2.0).max(config.torso_step_cm);
+    }
+    current
+}
+
+/// Fits the body near `start` (clamped into the limits first).
+pub fn fit(scorer: &FrameScorer<'_>, start: &BodyPose, config: &FitConfig) -> FitResult {
+    fit_with(scorer, start, config, FitOptions::default())
+}
+
+/// [`fit`] with per-frame options (wide arm searches, a held torso).
+pub fn fit_with(
+    scorer: &FrameScorer<'_>,
+    start: &BodyPose,
+    config: &FitConfig,
+    options: FitOptions,
 ) -> FitResult {
-    let ratios = scorer.ratios(params);
+    let model = scorer.model;
+    let mut base = *start;
+    model.clamp(&mut base.params_deg);
+    let torso_free = model.torso == TorsoMode::Tracked && !options.hold_torso;
+    if torso_free {
+        base.placement = fit_torso(scorer, &base.placement, config);
+    }
+    let two_sided = config.criterion == Criterion::TwoSided;
+    let torso_explained = two_sided.then(|| scorer.torso_explained(&base.placement));
+    let search =
+        |side: Side, base: BodyPose, explained| arm_search(scorer, config, side, base, explained);
+    let wide = |side: Side| options.wide[usize::from(side == Side::Right)];
+    let (left, right) = rayon::join(
+        || search(Side::Left, base, torso_explained.as_ref()).run(wide(Side::Left)),
+        || search(Side::Right, base, torso_explained.as_ref()).run(wide(Side::Right)),
+    );
+    let mut params = base.params_deg;
+    params[0..4].copy_from_slice(&left);
+    params[4..8].copy_from_slice(&right);
+    let mut torso_explained = torso_explained;
+    if let (Some(explained), true) = (&torso_explained, torso_free) {
+        let pose = BodyPose {
+            placement: base.placement,
+            params_deg: params,
+        };
+        let refined = refine_torso_with_arms(scorer, &pose, explained, config);
+        if refined != pose {
+            base.placement = refined.placement;
+            params = refined.params_deg;
+            torso_explained = Some(scorer.torso_explained(&base.placement));
+        }
+    }
+    if let Some(torso) = &torso_explained {
+        // Each arm again, with the other arm's voxels explained too.
+        for side in Side::BOTH {
+            let other = match side {
+                Side::Left => Side::Right,
+                Side::Right => Side::Left,
+            };
+            let mut explained = torso.clone();
+            let poses = model.part_poses(&base.placement, &params);
+            scorer.add_arm_explained(&mut explained, other, &poses);
+            let current = BodyPose {
+                placement: base.placement,
+                params_deg: params,
+            };
+            let s = arm_search(scorer, config, side, current, Some(&explained));
+            let mut arm = s.start;
+            s.polish(&mut arm);
+            params[side.offset()..side.offset() + 4].copy_from_slice(&arm);
+        }
+    }
+    evaluate(
+        scorer,
+        &BodyPose {
+            placement: base.placement,
+            params_deg: params,
+        },
+        config,
+    )
+}
+
+/// The ratios and score of a given pose, without searching.
+pub fn evaluate(scorer: &FrameScorer<'_>, pose: &BodyPose, config: &FitConfig) -> FitResult {
+    let ratios = scorer.ratios(&pose.placement, &pose.params_deg);
     let (mut m, mut n) = (0.0, 0.0);
     for part in Part::ALL {
         let count = scorer.sample_count(part) as f64;
@@ -223,9 +488,57 @@ pub fn evaluate(
         n += count;
     }
     FitResult {
-        params_deg: *params,
+        placement: pose.placement,
+        params_deg: pose.params_deg,
         ratios,
         combined: if n > 0.0 { m / n } else { 0.0 },
+        score: scorer.pose_score(&pose.placement, &pose.params_deg),
         low_match: ratios.iter().any(|&r| r < config.threshold),
     }
+}
+
+/// The best place to start a frame's search among `candidates` (the prediction, the previous
+/// pose, the last good fit...): the torso whose score is highest, then per arm the candidate
+/// whose arm scores highest on the voxels that torso leaves unexplained. `None` when
+/// `candidates` is empty.
+pub fn best_start(
+    scorer: &FrameScorer<'_>,
+    candidates: &[BodyPose],
+    config: &FitConfig,
+) -> Option<BodyPose> {
+    let first = *candidates.first()?;
+    let placement = if scorer.model.torso == TorsoMode::Tracked {
+        candidates
+            .iter()
+            .map(|c| (scorer.torso_score(&c.placement, true), c.placement))
+            .fold((f64::NEG_INFINITY, first.placement), |best, c| {
+                if c.0 > best.0 { c } else { best }
+            })
+            .1
+    } else {
+        first.placement
+    };
+    let explained =
+        (config.criterion == Criterion::TwoSided).then(|| scorer.torso_explained(&placement));
+    let mut params = first.params_deg;
+    for side in Side::BOTH {
+        let o = side.offset();
+        let mut best = f64::NEG_INFINITY;
+        for c in candidates {
+            let base = BodyPose {
+                placement,
+                params_deg: c.params_deg,
+            };
+            let s = arm_search(scorer, config, side, base, explained.as_ref());
+            let value = s.score(&s.start, true, true, true);
+            if value > best {
+                best = value;
+                params[o..o + 4].copy_from_slice(&c.params_deg[o..o + 4]);
+            }
+        }
+    }
+    Some(BodyPose {
+        placement,
+        params_deg: params,
+    })
 }

@@ -10,6 +10,7 @@
 //! - Camera frame: x right, y down, z forward (depth), so points in front have positive depth.
 //! - Names carry their space and unit: `center_in_world`, `pixel_px`, `length_cm`, `angle_deg`.
 
+pub mod body;
 pub mod bvh;
 pub mod calib;
 pub mod camera;
@@ -29,6 +30,7 @@ pub mod pipeline;
 pub mod pose;
 pub mod project;
 pub mod rig;
+pub mod score;
 pub mod silhouette;
 pub mod studio;
 pub mod target;

@@ -7,25 +7,20 @@
 //! the zero pose, and local y, lateral). Dimensions, shoulder positions and joint limits live in
 //! a model file (`assets/models/arm.json`), stored in the project.
 //!
-//! The torso's placement (position and yaw) is part of the initial fit and fixed while
-//! tracking; parameter vectors are `[f64; 8]` so root DOFs can be added in front later.
-//!
-//! Match (eq. 6): per part, the share of its volume that is carved. The part is sampled on a
-//! lattice at the grid's voxel size in its own frame; each sample counts as matched when the
-//! voxel it falls in is in the target set (the skin voxels of an occlusion-aware carve, so an
-//! arm in front of the torso is not "matched" by torso voxels; else every carved voxel).
+//! The torso (trunk, neck and head, [`super::body`]) carries the arms; its placement
+//! ([`TorsoPlacement`]: position, yaw, lean) is tracked with the arms unless the model says
+//! `"torso": "fixed"` (the paper's 8-DOF model). How a pose is scored against a carved
+//! volume is [`super::score`].
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use glam::{DMat3, DVec3};
 use serde::{Deserialize, Serialize};
 
+use super::body::{BodyShape, TorsoMode};
 use super::fsutil;
 use super::pose::{self, ArmSkeleton, PARAM_COUNT, Side, TorsoPlacement};
-use super::voxel::{Grid, VoxelSet};
-
-/// A part with less than this share of its volume inside the grid cannot be judged.
-pub const MIN_INSIDE_SHARE: f64 = 0.3;
 
 /// Largest part length or radius accepted: twice the longest human upper arm (~45 cm), so any
 /// real person fits while a size typed in millimetres (300 for 30 cm) is refused; it also
@@ -101,10 +96,43 @@ pub struct ArmModel {
     pub name: String,
     #[serde(default)]
     pub description: String,
+    /// Whether tracking follows the torso (default) or keeps the initial placement (the
+    /// paper's 8-DOF model).
+    #[serde(default)]
+    pub torso: TorsoMode,
     pub skeleton: ArmSkeleton,
     pub upper_arm_radii_cm: [f64; 2],
     pub forearm_radii_cm: [f64; 2],
+    /// Trunk, neck and head.
+    #[serde(default)]
+    pub body: BodyShape,
     pub limits_deg: Limits,
+    /// The torso's lean limits.
+    #[serde(default)]
+    pub lean_limits_deg: LeanLimits,
+    /// Where each number comes from (free text per key; the file's comments).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub sources: BTreeMap<String, String>,
+}
+
+/// Limits of the torso's lean (degrees), `[min, max]` each.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LeanLimits {
+    pub forward: [f64; 2],
+    pub side: [f64; 2],
+}
+
+impl Default for LeanLimits {
+    /// Trunk flexion to 90 (bending over to pick something up; the hips add to the spine's
+    /// ~80), extension 30, lateral flexion 40 each way (AAOS normal ranges of the
+    /// thoracolumbar spine, rounded up).
+    fn default() -> Self {
+        Self {
+            forward: [-30.0, 90.0],
+            side: [-40.0, 40.0],
+        }
+    }
 }
 
 impl Default for ArmModel {
@@ -203,12 +231,20 @@ impl ArmModel {
                 value: f64::NAN,
             });
         }
+        if let Err(what) = self.body.validate() {
+            return Err(ModelError::BadSize {
+                what,
+                value: f64::NAN,
+            });
+        }
         let l = &self.limits_deg;
         for (joint, [min, max]) in [
             ("flexion", l.flexion),
             ("abduction", l.abduction),
             ("twist", l.twist),
             ("elbow", l.elbow),
+            ("torso lean forward", self.lean_limits_deg.forward),
+            ("torso lean side", self.lean_limits_deg.side),
         ] {
             if !(min.is_finite() && max.is_finite() && min <= max) {
                 return Err(ModelError::BadLimits { joint, min, max });
@@ -239,6 +275,13 @@ impl ArmModel {
             let [min, max] = self.limits_deg.of_param(i);
             *v = v.clamp(min, max);
         }
+    }
+
+    /// Clamps the torso's lean into its limits.
+    pub fn clamp_torso(&self, placement: &mut TorsoPlacement) {
+        let l = &self.lean_limits_deg;
+        placement.lean_forward_deg = placement.lean_forward_deg.clamp(l.forward[0], l.forward[1]);
+        placement.lean_side_deg = placement.lean_side_deg.clamp(l.side[0], l.side[1]);
     }
 
     pub fn length_cm(&self, part: Part) -> f64 {
@@ -285,6 +328,15 @@ impl ArmModel {
         ]
     }
 
+    /// Whether a world point lies inside a part at its pose.
+    pub fn part_contains(&self, part: Part, pose: &PartPose, point_cm: DVec3) -> bool {
+        let local = pose.rotation.transpose() * (point_cm - pose.origin_cm);
+        let [a, b] = self.radii_cm(part);
+        local.z <= 0.0
+            && -local.z <= self.length_cm(part)
+            && (local.x / a).powi(2) + (local.y / b).powi(2) <= 1.0
+    }
+
     /// Sample points of a part in its own frame: a lattice at `spacing_cm` filling the
     /// elliptic cylinder (axis along -z from the joint).
     /// The lattice is never finer than [`MAX_PART_SAMPLES`] points allow: sampling below the
@@ -323,86 +375,6 @@ impl ArmModel {
 /// Samples of one part at most (24 MB of points); the default upper arm reaches it only at
 /// voxels under ~1.3 mm.
 pub const MAX_PART_SAMPLES: usize = 1_000_000;
-
-/// Scores poses against one carved volume: eq. 6 per part.
-pub struct MatchScorer<'a> {
-    pub model: &'a ArmModel,
-    pub placement: TorsoPlacement,
-    grid: Grid,
-    target: &'a VoxelSet,
-    samples: [Vec<DVec3>; 4],
-    /// The same parts on a lattice twice as coarse (an eighth of the samples), for the
-    /// coarse levels of a search.
-    coarse: [Vec<DVec3>; 4],
-}
-
-impl<'a> MatchScorer<'a> {
-    /// `target`: the voxels that count as matched (skin voxels, or all carved voxels).
-    pub fn new(
-        model: &'a ArmModel,
-        placement: TorsoPlacement,
-        grid: Grid,
-        target: &'a VoxelSet,
-    ) -> Self {
-        let samples = Part::ALL.map(|p| model.part_samples(p, grid.voxel_cm));
-        let coarse = Part::ALL.map(|p| model.part_samples(p, 2.0 * grid.voxel_cm));
-        Self {
-            model,
-            placement,
-            grid,
-            target,
-            samples,
-            coarse,
-        }
-    }
-
-    /// (matched samples, samples inside the grid) of a part at a pose. Samples outside the
-    /// grid are not counted either way: nothing is known there. A part mostly outside the
-    /// grid (under [`MIN_INSIDE_SHARE`] of its samples inside) counts as unmatched.
-    pub fn part_counts(&self, part: Part, pose: &PartPose) -> (usize, usize) {
-        self.counts_of(&self.samples[part as usize], pose)
-    }
-
-    /// [`Self::part_counts`] on the coarse lattice.
-    pub fn part_counts_coarse(&self, part: Part, pose: &PartPose) -> (usize, usize) {
-        self.counts_of(&self.coarse[part as usize], pose)
-    }
-
-    fn counts_of(&self, samples: &[DVec3], pose: &PartPose) -> (usize, usize) {
-        let inv = 1.0 / self.grid.voxel_cm;
-        let o = DVec3::from(self.grid.origin_cm);
-        let [nx, ny, nz] = self.grid.dims;
-        let (mut matched, mut inside) = (0, 0);
-        for &local in samples {
-            let rel = (pose.origin_cm + pose.rotation * local - o) * inv;
-            if rel.x < 0.0 || rel.y < 0.0 || rel.z < 0.0 {
-                continue;
-            }
-            let (i, j, k) = (rel.x as usize, rel.y as usize, rel.z as usize);
-            if i < nx && j < ny && k < nz {
-                inside += 1;
-                matched += usize::from(self.target.contains(i + nx * (j + ny * k)));
-            }
-        }
-        if (inside as f64) < MIN_INSIDE_SHARE * samples.len() as f64 {
-            return (0, samples.len());
-        }
-        (matched, inside)
-    }
-
-    /// Per-part ratios (eq. 6) in [`Part::ALL`] order.
-    pub fn ratios(&self, params_deg: &[f64; PARAM_COUNT]) -> [f64; 4] {
-        let poses = self.model.part_poses(&self.placement, params_deg);
-        Part::ALL.map(|p| {
-            let (m, n) = self.part_counts(p, &poses[p as usize]);
-            if n == 0 { 0.0 } else { m as f64 / n as f64 }
-        })
-    }
-
-    pub fn sample_count(&self, part: Part) -> usize {
-        self.samples[part as usize].len()
-    }
-}
 
 #[cfg(test)]
 mod tests {

@@ -38,12 +38,13 @@ pub const PARAM_NAMES: [&str; PARAM_COUNT] = [
 
 /// Anatomical joint limits (degrees) used by the studio and as the model's default limits.
 /// Wide enough for waving, reaching overhead and crossing the arms; abduction stops a little
-/// past the singular 90 (higher lateral poses are reached by flexion above 90).
+/// past the singular 90 (higher lateral poses are reached by flexion above 90). The sources
+/// of each number are in `assets/models/arm.json` (`sources`).
 pub const DEFAULT_LIMITS_DEG: [[f64; 2]; 4] = [
-    [-90.0, 180.0], // flexion
-    [-60.0, 100.0], // abduction
-    [-90.0, 90.0],  // twist
-    [0.0, 150.0],   // elbow
+    [-90.0, 180.0],  // flexion
+    [-60.0, 100.0],  // abduction
+    [-135.0, 135.0], // twist: clinical rotation plus what the Euler twist absorbs
+    [0.0, 150.0],    // elbow
 ];
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -238,6 +239,13 @@ impl TorsoPlacement {
         let i = usize::from(side == Side::Right);
         skeleton.shoulder_in_torso(side) + DVec3::from(self.shoulder_offset_cm[i])
     }
+}
+
+/// A whole pose: the torso's placement and the 8 arm parameters.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BodyPose {
+    pub placement: TorsoPlacement,
+    pub params_deg: [f64; PARAM_COUNT],
 }
 
 /// Bone lengths and the left shoulder's position in the torso frame (the right one mirrored).

@@ -38,7 +38,7 @@ use super::filter::PoseFilterConfig;
 use super::fit::FitConfig;
 use super::fsutil::{self, FsError};
 use super::model::{ArmModel, ModelError};
-use super::pose::{PARAM_COUNT, TorsoPlacement};
+use super::pose::{BodyPose, PARAM_COUNT, TorsoPlacement};
 use super::silhouette::{SilhouetteConfig, SilhouetteOverrides};
 use super::target::{Target, TargetError};
 use super::voxel::{Grid, GridError};
@@ -229,6 +229,16 @@ pub struct InitialPose {
     pub frame: usize,
     pub placement: TorsoPlacement,
     pub params_deg: [f64; PARAM_COUNT],
+}
+
+impl InitialPose {
+    /// The torso and arm angles, without the frame.
+    pub fn body(&self) -> BodyPose {
+        BodyPose {
+            placement: self.placement,
+            params_deg: self.params_deg,
+        }
+    }
 }
 
 #[derive(Deserialize)]

@@ -4,9 +4,12 @@ use glam::DVec3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use voxarm::engine::body::TorsoMode;
 use voxarm::engine::fit::{self, FitConfig};
-use voxarm::engine::model::{ArmModel, MatchScorer, Part};
+use voxarm::engine::model::{ArmModel, Part};
+use voxarm::engine::pose::BodyPose;
 use voxarm::engine::pose::TorsoPlacement;
+use voxarm::engine::score::FrameScorer;
 use voxarm::engine::voxel::{Grid, VoxelSet};
 
 /// The voxels whose centres lie inside the model's parts at a pose.
@@ -37,7 +40,11 @@ fn voxelise(
 
 #[test]
 fn fit_recovers_a_known_pose_from_the_models_own_voxels_within_one_step() {
-    let model = ArmModel::default();
+    // Arms alone are voxelised: the torso stays where it is (the paper's model).
+    let model = ArmModel {
+        torso: TorsoMode::Fixed,
+        ..ArmModel::default()
+    };
     let placement = TorsoPlacement::default();
     let grid = Grid {
         origin_cm: [-80.0, -80.0, -30.0],
@@ -62,11 +69,15 @@ fn fit_recovers_a_known_pose_from_the_models_own_voxels_within_one_step() {
             rng.random_range(40.0..110.0),
         ];
         let voxels = voxelise(&model, &placement, &truth, &grid);
-        let scorer = MatchScorer::new(&model, placement, grid, &voxels);
+        let scorer = FrameScorer::new(&model, grid, &voxels, &voxels);
         let mut start = truth;
         for v in &mut start {
             *v += rng.random_range(-10.0..10.0);
         }
+        let start = BodyPose {
+            placement,
+            params_deg: start,
+        };
         let result = fit::fit(&scorer, &start, &config);
         // Compare where the parts end up (joint positions), which is what an angle step
         // quantises: one step at the wrist is 2 deg x 56 cm ~ 2 cm, plus a voxel.

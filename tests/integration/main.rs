@@ -7,6 +7,7 @@ mod carve;
 mod faults;
 mod fit;
 mod footage;
+mod identifiability;
 mod middlebury;
 mod save;
 mod studio;

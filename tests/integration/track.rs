@@ -11,7 +11,7 @@ use voxarm::engine::studio::truth::Truth;
 use voxarm::engine::studio::{self, StudioConfig};
 use voxarm::engine::track::{self, TrackError, metrics};
 
-fn calibrate(path: &Path) -> Project {
+pub(crate) fn calibrate(path: &Path) -> Project {
     let mut project = Project::load(path).unwrap();
     let target = project.load_target(path).unwrap();
     for cam in &mut project.cameras {

@@ -62,7 +62,9 @@ pub use config::{
     ArKalmanConfig, Coefficients, FitConfig, MAX_ORDER, Order, SigmaV, UnstablePolicy, WarmupModel,
 };
 pub use kalman::{ArKalman, FitOutcome};
-pub use pose_filter::{FilterStep, PoseFilter, PoseFilterConfig, estimate_sigma_w_pose};
+pub use pose_filter::{
+    FilterStep, ParamFilter, PoseFilter, PoseFilterConfig, TorsoFilter, estimate_sigma_w_pose,
+};
 pub use smooth::{ArModel, Smoothed, StatePrior, smooth};
 
 /// Errors of the AR Kalman filter. Every message says what to change.

@@ -1,11 +1,12 @@
 //! [`PoseFilter`]: one [`ArKalman`] per motion parameter, in the order of
-//! [`crate::engine::pose::PARAM_NAMES`].
+//! [`crate::engine::pose::PARAM_NAMES`]; [`TorsoFilter`]: the same for the torso's 6
+//! parameters ([`crate::engine::pose::TORSO_PARAM_NAMES`], cm and degrees).
 
 use serde::{Deserialize, Serialize};
 
 use super::kalman::ArKalman;
 use super::{ArKalmanConfig, FilterError, estimate_sigma_w};
-use crate::engine::pose::{PARAM_COUNT, PARAM_NAMES};
+use crate::engine::pose::{PARAM_COUNT, PARAM_NAMES, TORSO_PARAM_COUNT, TORSO_PARAM_NAMES};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -16,55 +17,124 @@ pub struct PoseFilterConfig {
     /// overriding `filter.sigma_w_deg`: a cylinder's twist is far less certain than its
     /// flexion.
     pub sigma_w_deg: Option<[f64; PARAM_COUNT]>,
+    /// The torso's sigma_w (x, y, z in cm; yaw, lean forward, lean side in degrees);
+    /// `None`: half a voxel for the position and `filter.sigma_w_deg` for the angles
+    /// ([`Self::torso_sigma_w`]).
+    pub torso_sigma_w: Option<[f64; TORSO_PARAM_COUNT]>,
+    /// Longest time (s) an arm's prediction may stand in for its measurement; after that the
+    /// arm is searched again over a wide range.
+    pub max_predict_s: f64,
 }
 
 impl Default for PoseFilterConfig {
     /// [`ArKalmanConfig::default`] for every parameter, one sigma_w for all until measured.
+    /// Predictions stand for at most 0.3 s: half the period of a brisk wave (about 1.7 Hz),
+    /// after which a constant-velocity guess is already swinging the wrong way.
     fn default() -> Self {
         Self {
             filter: ArKalmanConfig::default(),
             sigma_w_deg: None,
+            torso_sigma_w: None,
+            max_predict_s: 0.3,
         }
     }
 }
 
-/// What [`PoseFilter::step`] did for one frame (degrees).
+impl PoseFilterConfig {
+    /// The torso's sigma_w for a grid of `voxel_cm` voxels: the fit's position is good to
+    /// about half a voxel, its angles as well as the arms'.
+    pub fn torso_sigma_w(&self, voxel_cm: f64) -> [f64; TORSO_PARAM_COUNT] {
+        self.torso_sigma_w.unwrap_or_else(|| {
+            let p = 0.5 * voxel_cm;
+            let a = self.filter.sigma_w_deg;
+            [p, p, p, a, a, a]
+        })
+    }
+
+    /// [`Self::max_predict_s`] in frames at `fps` (at least one).
+    pub fn max_predict_frames(&self, fps: f64) -> usize {
+        (self.max_predict_s * fps).ceil().max(1.0) as usize
+    }
+}
+
+/// What [`ParamFilter::step`] did for one frame (degrees, or cm for a torso position).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FilterStep {
+pub struct FilterStep<const N: usize = PARAM_COUNT> {
     /// The one-step predictions, before this frame's measurement.
-    pub predicted: [f64; PARAM_COUNT],
+    pub predicted: [f64; N],
     /// The filtered values (the predictions where no measurement was used).
-    pub estimate: [f64; PARAM_COUNT],
+    pub estimate: [f64; N],
     /// The frame had no measurement (a low-match frame): the prediction stands.
     pub used_prediction: bool,
     /// Which parameters were updated with a measurement (a NaN component is skipped).
-    pub measured: [bool; PARAM_COUNT],
+    pub measured: [bool; N],
 }
 
+/// One [`ArKalman`] per parameter of an `N`-vector.
 #[derive(Clone, Debug)]
-pub struct PoseFilter {
-    /// One per parameter, `PARAM_COUNT` long.
+pub struct ParamFilter<const N: usize = PARAM_COUNT> {
+    /// One per parameter, `N` long.
     filters: Vec<ArKalman>,
+    names: &'static [&'static str; N],
 }
 
-impl PoseFilter {
+/// The 8 arm parameters' filters.
+pub type PoseFilter = ParamFilter<PARAM_COUNT>;
+/// The torso's 6 parameters' filters.
+pub type TorsoFilter = ParamFilter<TORSO_PARAM_COUNT>;
+
+impl ParamFilter<PARAM_COUNT> {
     pub fn new(config: &PoseFilterConfig) -> Result<Self, FilterError> {
-        let filters = (0..PARAM_COUNT)
-            .map(|i| {
-                let mut c = config.filter.clone();
-                if let Some(sigma_w) = config.sigma_w_deg {
-                    c.sigma_w_deg = sigma_w[i];
-                }
-                ArKalman::new(c).map_err(|e| in_param(i, e))
-            })
+        Self::with_configs(&PARAM_NAMES, |i| {
+            let mut c = config.filter.clone();
+            if let Some(sigma_w) = config.sigma_w_deg {
+                c.sigma_w_deg = sigma_w[i];
+            }
+            c
+        })
+    }
+}
+
+impl ParamFilter<TORSO_PARAM_COUNT> {
+    /// The torso's filters for a grid of `voxel_cm` voxels (see
+    /// [`PoseFilterConfig::torso_sigma_w`]).
+    pub fn torso(config: &PoseFilterConfig, voxel_cm: f64) -> Result<Self, FilterError> {
+        let sigma_w = config.torso_sigma_w(voxel_cm);
+        Self::with_configs(&TORSO_PARAM_NAMES, |i| ArKalmanConfig {
+            sigma_w_deg: sigma_w[i],
+            ..config.filter.clone()
+        })
+    }
+}
+
+impl<const N: usize> ParamFilter<N> {
+    fn with_configs(
+        names: &'static [&'static str; N],
+        config: impl Fn(usize) -> ArKalmanConfig,
+    ) -> Result<Self, FilterError> {
+        let filters = (0..N)
+            .map(|i| ArKalman::new(config(i)).map_err(|e| in_param(names[i], e)))
             .collect::<Result<Vec<_>, _>>()?;
-        Ok(Self { filters })
+        Ok(Self { filters, names })
+    }
+
+    /// Restarts parameter `i` at `value` (a re-acquired arm: its old track says nothing
+    /// about where it is now).
+    pub fn restart(&mut self, i: usize, value: f64) {
+        let Some(f) = self.filters.get_mut(i) else {
+            return;
+        };
+        if let Ok(mut fresh) = ArKalman::new(f.config().clone()) {
+            if fresh.update(value).is_ok() {
+                *f = fresh;
+            }
+        }
     }
 
     /// The one-step predictions of the next frame (the search starts there). Calling
     /// [`Self::step`] afterwards closes that same frame without predicting twice.
-    pub fn predict(&mut self) -> [f64; PARAM_COUNT] {
-        let mut out = [0.0; PARAM_COUNT];
+    pub fn predict(&mut self) -> [f64; N] {
+        let mut out = [0.0; N];
         for (o, f) in out.iter_mut().zip(self.filters.iter_mut()) {
             *o = f.predict();
         }
@@ -74,12 +144,12 @@ impl PoseFilter {
     /// One frame: predict every parameter, then update with the measurement or, for `None`
     /// (a low-match frame), let the prediction stand. A non-finite component of a
     /// measurement is treated as missing for that parameter alone.
-    pub fn step(&mut self, measurement: Option<[f64; PARAM_COUNT]>) -> FilterStep {
+    pub fn step(&mut self, measurement: Option<[f64; N]>) -> FilterStep<N> {
         let mut out = FilterStep {
-            predicted: [0.0; PARAM_COUNT],
-            estimate: [0.0; PARAM_COUNT],
+            predicted: [0.0; N],
+            estimate: [0.0; N],
             used_prediction: measurement.is_none(),
-            measured: [false; PARAM_COUNT],
+            measured: [false; N],
         };
         for (i, filter) in self.filters.iter_mut().enumerate() {
             out.predicted[i] = filter.predict();
@@ -99,7 +169,7 @@ impl PoseFilter {
         out
     }
 
-    /// The filters, in the order of [`PARAM_NAMES`].
+    /// The filters, in parameter order.
     pub fn filters(&self) -> &[ArKalman] {
         &self.filters
     }
@@ -110,17 +180,16 @@ impl PoseFilter {
 
     /// RTS smoothing of a finished run (one entry per frame, `None` = low-match frame) with
     /// each parameter's last fit; non-finite components count as missing, as in `step`.
-    pub fn smooth(
-        &self,
-        measurements: &[Option<[f64; PARAM_COUNT]>],
-    ) -> Result<Vec<[f64; PARAM_COUNT]>, FilterError> {
-        let mut out = vec![[0.0; PARAM_COUNT]; measurements.len()];
+    pub fn smooth(&self, measurements: &[Option<[f64; N]>]) -> Result<Vec<[f64; N]>, FilterError> {
+        let mut out = vec![[0.0; N]; measurements.len()];
         for (i, filter) in self.filters.iter().enumerate() {
             let track: Vec<Option<f64>> = measurements
                 .iter()
                 .map(|m| m.map(|m| m[i]).filter(|v| v.is_finite()))
                 .collect();
-            let smoothed = filter.smooth(&track).map_err(|e| in_param(i, e))?;
+            let smoothed = filter
+                .smooth(&track)
+                .map_err(|e| in_param(self.names[i], e))?;
             for (frame, y) in out.iter_mut().zip(smoothed.smoothed) {
                 frame[i] = y;
             }
@@ -138,14 +207,14 @@ pub fn estimate_sigma_w_pose(
     for (i, sigma) in out.iter_mut().enumerate() {
         let m: Vec<f64> = measured.iter().map(|p| p[i]).collect();
         let t: Vec<f64> = truth.iter().map(|p| p[i]).collect();
-        *sigma = estimate_sigma_w(&m, &t).map_err(|e| in_param(i, e))?;
+        *sigma = estimate_sigma_w(&m, &t).map_err(|e| in_param(PARAM_NAMES[i], e))?;
     }
     Ok(out)
 }
 
-fn in_param(i: usize, source: FilterError) -> FilterError {
+fn in_param(param: &'static str, source: FilterError) -> FilterError {
     FilterError::InParameter {
-        param: PARAM_NAMES[i],
+        param,
         source: Box::new(source),
     }
 }

@@ -16,7 +16,6 @@ use super::truth::{self, Truth, TruthCamera, TruthFrame};
 use super::{StudioConfig, StudioError};
 use crate::engine::calib::Correspondence;
 use crate::engine::camera::Camera;
-use crate::engine::carve::ArmVolume;
 use crate::engine::fsutil;
 use crate::engine::motion::MotionClip;
 use crate::engine::pose::{PARAM_NAMES, Side, arm_in_world};
@@ -103,8 +102,8 @@ pub fn project(
     project.target = Some(PathBuf::from("target.json"));
     project.fps = Some(config.fps);
     project.frame_count = frames;
-    // The demo reproduces the paper's experiment: arms carved from skin AND foreground.
-    project.carve.volume = ArmVolume::Silhouette;
+    // The engine's default carve: the whole person from the foreground, skin labelled, so
+    // the torso can be tracked and an arm hidden by it in one view survives.
     // The paper's space, grown where the filmed arms (hands included) reach beyond it.
     let skeleton = PersonShape::default().skeleton;
     let mut reach = Vec::new();

@@ -2,7 +2,8 @@
 //!
 //! BVH uses its own convention, Y up and the character facing +Z, in centimetres: BVH
 //! `(x, y, z)` = world `(Y, Z, X)` (a right-handed relabelling). The skeleton: a root `Torso`
-//! at the waist (position + yaw), `LeftUpperArm`/`RightUpperArm` at the shoulders with the
+//! at the waist (position, then yaw, forward and sideways lean as BVH `Yrotation Xrotation
+//! Zrotation` = world `Rz(yaw) Ry(lean_forward) Rx(-lean_side)`), `LeftUpperArm`/`RightUpperArm` at the shoulders with the
 //! shoulder rotation `Ry(-flexion) Rx(+-abduction) Rz(+-twist)` written as BVH channels
 //! `Xrotation Zrotation Yrotation`, and `LeftForearm`/`RightForearm` at the elbows with
 //! `Xrotation` = -elbow; end sites at the wrists.
@@ -20,7 +21,7 @@ use super::{TrackFrame, TrackRun};
 use crate::engine::bvh::{Bvh, Channel, Joint};
 use crate::engine::fault;
 use crate::engine::model::ArmModel;
-use crate::engine::pose::{PARAM_NAMES, Side, TorsoPlacement};
+use crate::engine::pose::{PARAM_NAMES, Side};
 
 const PART_NAMES: [&str; 4] = [
     "left_upper_arm",
@@ -116,7 +117,7 @@ pub fn to_bvh_axes(v: DVec3) -> DVec3 {
 }
 
 /// The run as a BVH clip at `fps`.
-pub fn bvh(run: &TrackRun, model: &ArmModel, placement: &TorsoPlacement, fps: f64) -> Bvh {
+pub fn bvh(run: &TrackRun, model: &ArmModel, fps: f64) -> Bvh {
     let rot3 = vec![Channel::Xrotation, Channel::Zrotation, Channel::Yrotation];
     let down_upper = to_bvh_axes(DVec3::new(0.0, 0.0, -model.skeleton.upper_arm_cm));
     let down_fore = to_bvh_axes(DVec3::new(0.0, 0.0, -model.skeleton.forearm_cm));
@@ -129,6 +130,8 @@ pub fn bvh(run: &TrackRun, model: &ArmModel, placement: &TorsoPlacement, fps: f6
             Channel::Yposition,
             Channel::Zposition,
             Channel::Yrotation,
+            Channel::Xrotation,
+            Channel::Zrotation,
         ],
         end_site: None,
     }];
@@ -150,12 +153,20 @@ pub fn bvh(run: &TrackRun, model: &ArmModel, placement: &TorsoPlacement, fps: f6
             end_site: Some(down_fore),
         });
     }
-    let root = to_bvh_axes(DVec3::from(placement.position_cm));
     let frames = run
         .frames
         .iter()
         .map(|f| {
-            let mut values = vec![root.x, root.y, root.z, placement.yaw_deg];
+            let t = &f.placement;
+            let root = to_bvh_axes(DVec3::from(t.position_cm));
+            let mut values = vec![
+                root.x,
+                root.y,
+                root.z,
+                t.yaw_deg,
+                t.lean_forward_deg,
+                -t.lean_side_deg,
+            ];
             for side in Side::BOTH {
                 let o = side.offset();
                 let m = side.mirror();
@@ -177,6 +188,7 @@ pub fn bvh(run: &TrackRun, model: &ArmModel, placement: &TorsoPlacement, fps: f6
 mod tests {
     use super::*;
     use crate::engine::fault::{Fault, FaultKind};
+    use crate::engine::pose::TorsoPlacement;
     use crate::engine::pose::arm_in_world;
 
     /// A clean frame of pose `p`.
@@ -188,13 +200,17 @@ mod tests {
     ) -> TrackFrame {
         TrackFrame {
             index,
+            placement: *placement,
             params_deg: *p,
             measured_deg: *p,
+            measured_placement: *placement,
             start_deg: *p,
             ratios: [1.0; 4],
             combined: 1.0,
+            score: 1.0,
             low_match: false,
             used_prediction: false,
+            wide_search: [false; 2],
             joints_cm: super::super::joints_of(model, placement, p),
             faults: Vec::new(),
         }
@@ -277,7 +293,11 @@ mod tests {
     #[test]
     fn bvh_export_reads_back_to_the_same_joints() {
         let model = ArmModel::default();
-        let placement = TorsoPlacement::upright([3.0, -2.0, 1.0], 20.0);
+        let placement = TorsoPlacement {
+            lean_forward_deg: 15.0,
+            lean_side_deg: -10.0,
+            ..TorsoPlacement::upright([3.0, -2.0, 1.0], 20.0)
+        };
         let poses = [
             [10.0, 20.0, -30.0, 45.0, 80.0, 10.0, 25.0, 90.0],
             [120.0, -10.0, 40.0, 5.0, -20.0, 60.0, -45.0, 130.0],
@@ -288,7 +308,7 @@ mod tests {
             .map(|(index, p)| frame(&model, &placement, index, p))
             .collect();
         let run = run_of(frames);
-        let text = bvh(&run, &model, &placement, 30.0).write();
+        let text = bvh(&run, &model, 30.0).write();
         let back = crate::engine::bvh::parse(&text).unwrap();
         for (i, p) in poses.iter().enumerate() {
             let positions = back.global_positions(i);

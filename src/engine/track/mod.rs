@@ -1,25 +1,37 @@
 //! Tracking a sequence (paper sections 3-4, Fig. 6): per frame silhouettes -> carve -> fit
 //! from the prediction -> filter.
 //!
-//! Frame `initial.frame` takes the hand-fitted initial pose. For each later frame the search
-//! starts from the prediction: the Kalman filter's one-step prediction with the filter on, the
-//! previous frame's pose with it off (with the filter on, the previous pose is taken instead
-//! when it matches the new volume better: a prediction overshoots when a motion stops). On a
-//! low-match frame (a part's ratio under the threshold) the filter skips that arm's
-//! measurement and its prediction stands for that arm; with the filter off the raw fit stands. With both runs requested, both use the same carved volumes.
+//! Frame `initial.frame` takes the initial pose (hand-fitted, or the studio's). For each later
+//! frame the search starts from the best (by [`fit::best_start`]) of the Kalman filter's
+//! one-step prediction, the previous pose, the last good fit and the last raw fit with the
+//! filter on (a prediction overshoots when a motion stops), from the previous pose with it
+//! off. The fit places the torso, then the arms ([`fit`]).
+//!
+//! With the filter on, every parameter has its AR(h) Kalman filter, the torso's 6 included.
+//! An arm with a low-match part (eq. 6 under the threshold) gives no measurement and its
+//! prediction stands; a frame without a hull (too few usable cameras) lets every prediction
+//! stand. A prediction stands for at most `filter.max_predict_s`: an arm low for longer is
+//! searched over a wide range, and when found its filters restart there. With the filter off
+//! the raw fit stands, and an arm low for as long is searched wide too. With both runs
+//! requested, both use the same carved volumes. A bad camera image or silhouette never stops
+//! the run: the camera is left out of that frame and the fault recorded.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use serde::Serialize;
 
+use super::body::TorsoMode;
+use super::carve::{ArmVolume, Hull};
 use super::fault::Fault;
-use super::filter::{FilterError, PoseFilter, PoseFilterConfig};
-use super::fit::{self, FitConfig, FitResult};
-use super::model::{ArmModel, MatchScorer};
+use super::filter::{FilterError, PoseFilter, PoseFilterConfig, TorsoFilter};
+use super::fit::{self, FitOptions, FitResult};
+use super::model::ArmModel;
 use super::pipeline::{FramePipeline, PipelineError};
-use super::pose::{PARAM_COUNT, Side, TorsoPlacement, arm_in_world};
-use super::project::InitialPose;
+use super::pose::{BodyPose, PARAM_COUNT, Side, TorsoPlacement, arm_in_world};
+use super::project::{InitialPose, Project};
+use super::score::FrameScorer;
+use super::silhouette::SilhouetteMode;
 
 pub mod export;
 pub mod metrics;
@@ -46,19 +58,26 @@ pub enum TrackError {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct TrackFrame {
     pub index: usize,
+    /// The torso the run outputs for this frame.
+    pub placement: TorsoPlacement,
     /// The pose the run outputs for this frame.
     pub params_deg: [f64; PARAM_COUNT],
     /// The raw fit (the measurement).
     pub measured_deg: [f64; PARAM_COUNT],
+    pub measured_placement: TorsoPlacement,
     /// Where the search started.
     pub start_deg: [f64; PARAM_COUNT],
     /// Per-part ratios of the raw fit (left upper, left fore, right upper, right fore).
     pub ratios: [f64; 4],
     pub combined: f64,
+    /// The raw fit's two-sided score ([`crate::engine::score`]).
+    pub score: f64,
     pub low_match: bool,
-    /// The filter's prediction replaced the measurement.
+    /// The filter's prediction replaced the measurement of at least one arm.
     pub used_prediction: bool,
-    /// Shoulder, elbow, wrist per side (world cm) of `params_deg`.
+    /// Per arm (left, right): searched over a wide range (its prediction stood too long).
+    pub wide_search: [bool; 2],
+    /// Shoulder, elbow, wrist per side (world cm) of the output pose.
     pub joints_cm: [[[f64; 3]; 3]; 2],
     /// Cameras left out of this frame, and why (empty on a clean frame).
     pub faults: Vec<Fault>,
@@ -99,69 +118,200 @@ pub fn joints_of(
     })
 }
 
+/// The filters of a run with the filter on.
+struct Filters {
+    arms: PoseFilter,
+    torso: TorsoFilter,
+}
+
 struct Runner {
-    kalman: Option<PoseFilter>,
-    previous: [f64; PARAM_COUNT],
+    filters: Option<Filters>,
+    previous: BodyPose,
     /// Per arm, the last fit that matched (a third place to search from after a gap).
-    last_good: [f64; PARAM_COUNT],
+    last_good: BodyPose,
+    last_fit: BodyPose,
+    /// Per arm, consecutive frames without a usable measurement.
+    low_run: [usize; 2],
     frames: Vec<TrackFrame>,
     fit_ms: Vec<f64>,
     filter_ms: Vec<f64>,
 }
 
+/// What the tracker saw in one frame, shared by the runs.
+struct FrameInput<'a> {
+    index: usize,
+    scorer: Option<FrameScorer<'a>>,
+    faults: Vec<Fault>,
+}
+
 impl Runner {
-    fn prediction(&mut self) -> [f64; PARAM_COUNT] {
-        match &mut self.kalman {
-            Some(f) => f.predict(),
+    fn new(
+        kalman: bool,
+        initial: &InitialPose,
+        config: &PoseFilterConfig,
+        voxel_cm: f64,
+    ) -> Result<Self, FilterError> {
+        let pose = BodyPose {
+            placement: initial.placement,
+            params_deg: initial.params_deg,
+        };
+        let filters = if kalman {
+            let mut arms = PoseFilter::new(config)?;
+            let mut torso = TorsoFilter::torso(config, voxel_cm)?;
+            // The initial frame is the first measurement.
+            arms.step(Some(initial.params_deg));
+            torso.step(Some(initial.placement.params()));
+            Some(Filters { arms, torso })
+        } else {
+            None
+        };
+        Ok(Self {
+            filters,
+            previous: pose,
+            last_good: pose,
+            last_fit: pose,
+            low_run: [0; 2],
+            frames: Vec::new(),
+            fit_ms: Vec::new(),
+            filter_ms: Vec::new(),
+        })
+    }
+
+    fn prediction(&mut self) -> BodyPose {
+        match &mut self.filters {
+            Some(f) => BodyPose {
+                placement: self.previous.placement.with_params(&f.torso.predict()),
+                params_deg: f.arms.predict(),
+            },
             None => self.previous,
         }
     }
 
-    fn record(
-        &mut self,
-        index: usize,
-        start: [f64; PARAM_COUNT],
-        fit: &FitResult,
-        threshold: f64,
-        model: &ArmModel,
-        placement: &TorsoPlacement,
-    ) {
+    /// Fits one frame and records it.
+    fn track_frame(&mut self, input: &FrameInput<'_>, project: &Project, max_low: usize) {
+        let model = &project.model;
         let t = Instant::now();
-        let (params, used_prediction) = match &mut self.kalman {
-            Some(f) => {
-                // An arm with a low-match part gives no measurement (NaN: the filter lets its
-                // prediction stand); the other arm's fit is still used.
-                let mut measurement = fit.params_deg;
-                let mut skipped = false;
-                for side in Side::BOTH {
-                    let o = side.offset();
-                    let parts = &fit.ratios[o / 2..o / 2 + 2];
-                    if parts.iter().any(|&r| r < threshold) {
-                        measurement[o..o + 4].fill(f64::NAN);
-                        skipped = true;
-                    } else {
-                        self.last_good[o..o + 4].copy_from_slice(&fit.params_deg[o..o + 4]);
-                    }
-                }
-                (f.step(Some(measurement)).estimate, skipped)
-            }
-            None => (fit.params_deg, false),
+        let predicted = self.prediction();
+        let Some(scorer) = &input.scorer else {
+            // No hull: every prediction (or, filter off, the previous pose) stands.
+            let pose = self.close_without_measurement(predicted);
+            self.filter_ms.push(t.elapsed().as_secs_f64() * 1e3);
+            self.push(input, pose, predicted, None, [false; 2], model);
+            return;
         };
+        let candidates = if self.filters.is_some() {
+            vec![predicted, self.previous, self.last_good, self.last_fit]
+        } else {
+            vec![self.previous]
+        };
+        let start = fit::best_start(scorer, &candidates, &project.fit).unwrap_or(predicted);
+        let wide = [0, 1].map(|i| self.low_run[i] >= max_low);
+        let options = FitOptions {
+            wide,
+            hold_torso: !torso_observable(project),
+        };
+        let result = fit::fit_with(scorer, &start, &project.fit, options);
+        self.fit_ms.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        let pose = self.close_with_fit(&result, wide, project);
         self.filter_ms.push(t.elapsed().as_secs_f64() * 1e3);
-        let mut params = params;
-        model.clamp(&mut params);
-        self.previous = params;
+        self.push(input, pose, start, Some(&result), wide, model);
+    }
+
+    fn close_without_measurement(&mut self, predicted: BodyPose) -> BodyPose {
+        self.low_run = self.low_run.map(|n| n + 1);
+        match &mut self.filters {
+            Some(f) => {
+                let arms = f.arms.step(None).estimate;
+                let torso = f.torso.step(None).estimate;
+                BodyPose {
+                    placement: predicted.placement.with_params(&torso),
+                    params_deg: arms,
+                }
+            }
+            None => self.previous,
+        }
+    }
+
+    /// Feeds the fit to the filters (arms with a low-match part skipped; a wide-searched
+    /// arm that was found restarts its filters there) and returns the output pose.
+    fn close_with_fit(&mut self, fit: &FitResult, wide: [bool; 2], project: &Project) -> BodyPose {
+        let threshold = project.fit.threshold;
+        let low = Side::BOTH.map(|side| {
+            let o = side.offset() / 2;
+            fit.ratios[o..o + 2].iter().any(|&r| r < threshold)
+        });
+        self.last_fit = fit.pose();
+        for (i, side) in Side::BOTH.into_iter().enumerate() {
+            let o = side.offset();
+            if low[i] {
+                self.low_run[i] += 1;
+            } else {
+                self.low_run[i] = 0;
+                self.last_good.params_deg[o..o + 4].copy_from_slice(&fit.params_deg[o..o + 4]);
+                self.last_good.placement = fit.placement;
+            }
+        }
+        let Some(f) = &mut self.filters else {
+            return fit.pose();
+        };
+        let mut measurement = fit.params_deg;
+        for (i, side) in Side::BOTH.into_iter().enumerate() {
+            let o = side.offset();
+            if low[i] {
+                measurement[o..o + 4].fill(f64::NAN);
+            } else if wide[i] {
+                for (k, &value) in fit.params_deg[o..o + 4].iter().enumerate() {
+                    f.arms.restart(o + k, value);
+                }
+                measurement[o..o + 4].fill(f64::NAN);
+            }
+        }
+        let mut arms = f.arms.step(Some(measurement)).estimate;
+        for (i, side) in Side::BOTH.into_iter().enumerate() {
+            if wide[i] && !low[i] {
+                let o = side.offset();
+                arms[o..o + 4].copy_from_slice(&fit.params_deg[o..o + 4]);
+            }
+        }
+        let torso_measured =
+            (project.model.torso == TorsoMode::Tracked).then(|| fit.placement.params());
+        let torso = f.torso.step(torso_measured).estimate;
+        BodyPose {
+            placement: fit.placement.with_params(&torso),
+            params_deg: arms,
+        }
+    }
+
+    fn push(
+        &mut self,
+        input: &FrameInput<'_>,
+        pose: BodyPose,
+        start: BodyPose,
+        fit: Option<&FitResult>,
+        wide: [bool; 2],
+        model: &ArmModel,
+    ) {
+        let mut pose = pose;
+        model.clamp(&mut pose.params_deg);
+        model.clamp_torso(&mut pose.placement);
+        self.previous = pose;
+        let skipped = self.low_run.iter().any(|&n| n > 0) && self.filters.is_some();
         self.frames.push(TrackFrame {
-            index,
-            params_deg: params,
-            measured_deg: fit.params_deg,
-            start_deg: start,
-            ratios: fit.ratios,
-            combined: fit.combined,
-            low_match: fit.low_match,
-            used_prediction,
-            joints_cm: joints_of(model, placement, &params),
-            faults: Vec::new(),
+            index: input.index,
+            placement: pose.placement,
+            params_deg: pose.params_deg,
+            measured_deg: fit.map_or([f64::NAN; PARAM_COUNT], |f| f.params_deg),
+            measured_placement: fit.map_or(pose.placement, |f| f.placement),
+            start_deg: start.params_deg,
+            ratios: fit.map_or([0.0; 4], |f| f.ratios),
+            combined: fit.map_or(0.0, |f| f.combined),
+            score: fit.map_or(f64::NAN, |f| f.score),
+            low_match: fit.is_none_or(|f| f.low_match),
+            used_prediction: fit.is_none() || skipped,
+            wide_search: wide,
+            joints_cm: joints_of(model, &pose.placement, &pose.params_deg),
+            faults: input.faults.clone(),
         });
     }
 }
@@ -197,27 +347,11 @@ pub fn track(
         });
     }
     let model = &project.model;
-    let fit_config: FitConfig = project.fit;
+    let voxel_cm = project.grid.voxel_cm;
+    let max_low = filter.max_predict_frames(project.fps.unwrap_or(DEFAULT_FPS));
     let mut runners = modes
         .iter()
-        .map(|&kalman| {
-            let filter = if kalman {
-                let mut f = PoseFilter::new(filter)?;
-                // The hand-fitted first frame is the first measurement.
-                f.step(Some(initial.params_deg));
-                Some(f)
-            } else {
-                None
-            };
-            Ok(Runner {
-                kalman: filter,
-                previous: initial.params_deg,
-                last_good: initial.params_deg,
-                frames: Vec::new(),
-                fit_ms: Vec::new(),
-                filter_ms: Vec::new(),
-            })
-        })
+        .map(|&kalman| Runner::new(kalman, &initial, filter, voxel_cm))
         .collect::<Result<Vec<_>, FilterError>>()?;
     let total = count - initial.frame;
     let mut pipeline_ms = Vec::new();
@@ -226,57 +360,35 @@ pub fn track(
             return Err(TrackError::Cancelled);
         }
         let t = Instant::now();
-        let (_, hull) = pipeline.process(index)?;
+        let (hull, faults) = frame_hull(pipeline, index)?;
         pipeline_ms.push(t.elapsed().as_secs_f64() * 1e3);
-        let target = hull.skin.as_ref().unwrap_or(&hull.set);
-        let scorer = MatchScorer::new(model, initial.placement, hull.grid, target);
+        let scorer = hull.as_ref().map(|h| {
+            FrameScorer::new(model, h.grid, &h.set, h.skin.as_ref().unwrap_or(&h.set))
+                .with_weights(project.fit.weights)
+        });
+        let input = FrameInput {
+            index,
+            scorer,
+            faults,
+        };
         for runner in &mut runners {
             if index == initial.frame {
-                let first = fit::evaluate(&scorer, &initial.params_deg, &fit_config);
-                runner.frames.push(TrackFrame {
-                    index,
+                let pose = BodyPose {
+                    placement: initial.placement,
                     params_deg: initial.params_deg,
-                    measured_deg: initial.params_deg,
-                    start_deg: initial.params_deg,
-                    ratios: first.ratios,
-                    combined: first.combined,
-                    low_match: first.low_match,
-                    used_prediction: false,
-                    joints_cm: joints_of(model, &initial.placement, &initial.params_deg),
-                    faults: Vec::new(),
-                });
+                };
+                let first = input
+                    .scorer
+                    .as_ref()
+                    .map(|s| fit::evaluate(s, &pose, &project.fit));
+                runner.push(&input, pose, pose, first.as_ref(), [false; 2], model);
+                // The initial pose is the output, whatever its match.
+                if let Some(f) = runner.frames.last_mut() {
+                    f.used_prediction = false;
+                }
                 continue;
             }
-            let t = Instant::now();
-            // Search near the prediction, or near the previous pose, the last good fit or the
-            // last raw fit where those match better (a prediction overshoots when a motion
-            // stops, and drifts through a long gap).
-            let predicted = runner.prediction();
-            let start = if runner.kalman.is_some() {
-                let last_fit = runner
-                    .frames
-                    .last()
-                    .map_or(runner.previous, |f| f.measured_deg);
-                [predicted, runner.previous, runner.last_good, last_fit]
-                    .into_iter()
-                    .map(|p| (fit::evaluate(&scorer, &p, &fit_config).combined, p))
-                    .fold((f64::NEG_INFINITY, predicted), |best, c| {
-                        if c.0 > best.0 { c } else { best }
-                    })
-                    .1
-            } else {
-                predicted
-            };
-            let result = fit::fit(&scorer, &start, &fit_config);
-            runner.fit_ms.push(t.elapsed().as_secs_f64() * 1e3);
-            runner.record(
-                index,
-                start,
-                &result,
-                fit_config.threshold,
-                model,
-                &initial.placement,
-            );
+            runner.track_frame(&input, project, max_low);
         }
         progress(index - initial.frame + 1, total);
     }
@@ -292,4 +404,23 @@ pub fn track(
             pipeline_ms,
         })
         .collect())
+}
+
+/// Whether the hull holds the whole person, so the torso can be fitted: an occlusion-aware
+/// carve, or silhouettes of the whole person. A skin-only carve (the paper's experiment)
+/// holds the arms and head alone; the torso then keeps its initial placement.
+pub fn torso_observable(project: &Project) -> bool {
+    project.carve.volume == ArmVolume::OcclusionAware
+        || project.silhouette.mode == SilhouetteMode::Difference
+}
+
+/// Frame rate assumed when the project names none (the paper's era of video).
+pub const DEFAULT_FPS: f64 = 30.0;
+
+/// The frame's hull, or none when too few cameras could be used, with the faults.
+fn frame_hull(
+    pipeline: &FramePipeline,
+    index: usize,
+) -> Result<(Option<Hull>, Vec<Fault>), TrackError> {
+    Ok(pipeline.process_tolerant(index)?.into_hull())
 }

@@ -59,6 +59,7 @@ fn pose_filter_steps_every_parameter() {
             ..ArKalmanConfig::default()
         },
         sigma_w_deg: Some(sigma_w),
+        ..PoseFilterConfig::default()
     };
     let mut filter = PoseFilter::new(&config).unwrap();
     assert_eq!(filter.filters()[2].sigma_w_deg(), 0.03);

@@ -1,0 +1,417 @@
+//! Scoring a body pose against one carved volume.
+//!
+//! Two criteria ([`Criterion`]):
+//! - `paper` (eq. 6): per part, the share of its volume that is carved. One-sided: any pose
+//!   inside the hull scores about 1, so an arm sunk in the trunk, or lying in the other arm,
+//!   scores as well as the true one. Always reported (the ratios, and the paper's low-match
+//!   threshold), and selectable for the search to reproduce the paper.
+//! - `two_sided` (default): the model must lie in the hull *and* explain it,
+//!   `E = miss_weight * |M \ H| + |H \ M|` over the region the model is responsible for,
+//!   evaluated part by part:
+//!   - torso (trunk, neck, head): +1 per sample in the hull, `-miss_weight` per sample outside
+//!     it, `-shell_weight` per sample of the head's shell ([`super::body`]) that is in the
+//!     hull (voxels a correct head would leave unexplained above and around it);
+//!   - arms: +1 per sample in an *unexplained* target voxel (skin in occlusion-aware carving,
+//!     else any carved voxel) — one that the torso (grown by [`EXPLAINED_MARGIN_CM`]) and the
+//!     other arm do not already account for — and `-miss_weight` per sample outside the hull.
+//!     An arm lying inside the trunk or head therefore earns nothing, and one in free space
+//!     pays; only the real arm's voxels pay off.
+//!
+//!   Scores are divided by the parts' sample counts, so they lie in `[-miss_weight, 1]` and
+//!   the coarse and fine lattices compare.
+//!
+//! Parts are sampled on lattices in their own frames (at the voxel size, and twice that for
+//! the coarse levels of a search); a sample falls in the voxel that contains it. Samples
+//! outside the grid count neither way: nothing is known there. A part with less than
+//! [`MIN_INSIDE_SHARE`] of its samples inside the grid cannot be judged and counts as
+//! unmatched.
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+use super::model::{ArmModel, Part, PartPose};
+use super::pose::{PARAM_COUNT, Side, TorsoPlacement};
+use super::voxel::{Grid, VoxelSet};
+
+/// A part with less than this share of its volume inside the grid cannot be judged.
+pub const MIN_INSIDE_SHARE: f64 = 0.3;
+
+/// Hull voxels within this distance of the trunk, neck or head count as the torso's: the
+/// model sits about 2 cm inside an average body and the hull adds a voxel or so of
+/// silhouette blur around it.
+pub const EXPLAINED_MARGIN_CM: f64 = 3.0;
+
+/// Which criterion the search maximises.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Criterion {
+    /// Eq. 6: the share of each part's volume that is carved.
+    Paper,
+    /// Model in the hull and hull explained by the model (module docs).
+    #[default]
+    TwoSided,
+}
+
+/// Weights of the two-sided criterion.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ScoreWeights {
+    /// Cost of a model sample outside the hull, per explained sample.
+    pub miss: f64,
+    /// Cost of a hull voxel in the head's shell.
+    pub shell: f64,
+    /// Share of a torso hit's reward that depends on its depth in the hull (0: every hit
+    /// earns 1; 1: a surface voxel earns 1/[`DEPTH_LEVELS`]).
+    pub depth: f64,
+}
+
+impl Default for ScoreWeights {
+    /// Equal weights: a voxel of model outside the hull costs what a voxel of hull left
+    /// unexplained does (the symmetric difference, 1 - IoU up to scale).
+    fn default() -> Self {
+        Self {
+            miss: 1.0,
+            shell: 1.0,
+            depth: 1.0,
+        }
+    }
+}
+
+/// Sample counts of a part (or a group of parts) at a pose.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Counts {
+    /// Samples inside the grid.
+    pub inside: usize,
+    /// Samples in a target voxel (eq. 6's numerator).
+    pub matched: usize,
+    /// Samples in an unexplained target voxel (the two-sided reward).
+    pub explained_new: usize,
+    /// Samples inside the grid but outside the hull.
+    pub missed: usize,
+    /// All samples of the part.
+    pub total: usize,
+}
+
+impl Counts {
+    pub fn add(&mut self, other: Counts) {
+        self.inside += other.inside;
+        self.matched += other.matched;
+        self.explained_new += other.explained_new;
+        self.missed += other.missed;
+        self.total += other.total;
+    }
+
+    /// Eq. 6.
+    pub fn ratio(&self) -> f64 {
+        if self.inside == 0 {
+            0.0
+        } else {
+            self.matched as f64 / self.inside as f64
+        }
+    }
+
+    /// The two-sided arm score per sample.
+    pub fn two_sided(&self, weights: &ScoreWeights) -> f64 {
+        if self.total == 0 {
+            return 0.0;
+        }
+        (self.explained_new as f64 - weights.miss * self.missed as f64) / self.total as f64
+    }
+}
+
+/// Sample counts of the torso at a placement.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TorsoCounts {
+    /// Samples of the trunk, neck and head.
+    pub body: usize,
+    /// Of those, in the hull and outside it (inside the grid).
+    pub hit: usize,
+    pub miss: usize,
+    /// Shell samples in the hull.
+    pub shell: usize,
+    /// Sum over the hits of their depth in the hull (1 on its surface, up to
+    /// [`DEPTH_LEVELS`]).
+    pub depth: usize,
+}
+
+/// A torso sample in the hull earns its depth (1 on the hull's surface, 2 one voxel in, 3
+/// deeper) over this: the trunk is smaller than the body it stands for, so without it every
+/// placement with the model inside the hull ties and the trunk wanders over a plateau two
+/// centimetres wide; with it the trunk settles where it is deepest, in the body's middle.
+pub const DEPTH_LEVELS: usize = 3;
+
+/// Parts sampled at the voxel size and twice it.
+struct Lattices {
+    fine: Vec<DVec3>,
+    coarse: Vec<DVec3>,
+}
+
+impl Lattices {
+    fn get(&self, coarse: bool) -> &[DVec3] {
+        if coarse { &self.coarse } else { &self.fine }
+    }
+}
+
+/// Scores poses against one carved volume.
+pub struct FrameScorer<'a> {
+    pub model: &'a ArmModel,
+    pub grid: Grid,
+    pub weights: ScoreWeights,
+    hull: &'a VoxelSet,
+    target: &'a VoxelSet,
+    /// Linear indices of the hull's voxels.
+    occupied: Vec<u32>,
+    /// The hull eroded once and twice (6-neighbourhood).
+    eroded: [VoxelSet; 2],
+    arms: [Lattices; 4],
+    body: Lattices,
+    shell: Lattices,
+}
+
+impl<'a> FrameScorer<'a> {
+    /// `hull`: every carved voxel; `target`: the voxels an arm must explain (the skin voxels
+    /// of an occlusion-aware carve, else the hull again).
+    pub fn new(model: &'a ArmModel, grid: Grid, hull: &'a VoxelSet, target: &'a VoxelSet) -> Self {
+        let s = grid.voxel_cm;
+        let arms = Part::ALL.map(|p| Lattices {
+            fine: model.part_samples(p, s),
+            coarse: model.part_samples(p, 2.0 * s),
+        });
+        // The torso is large and smooth: its coarse lattice is also its fine one beyond
+        // 1 cm voxels (the body's spacing never goes under a voxel or over 2 cm).
+        let body_spacing = (2.0 * s).min(2.0).max(s);
+        let body = Lattices {
+            fine: model.body.samples(s.max(1.0)),
+            coarse: model.body.samples(body_spacing),
+        };
+        let shell = Lattices {
+            fine: model.body.shell_samples(s.max(1.0)),
+            coarse: model.body.shell_samples(body_spacing),
+        };
+        let occupied: Vec<u32> = (0..hull.len())
+            .filter(|&i| hull.contains(i))
+            .map(|i| i as u32)
+            .collect();
+        let once = erode(&grid, hull, &occupied);
+        let inner: Vec<u32> = occupied
+            .iter()
+            .copied()
+            .filter(|&v| once.contains(v as usize))
+            .collect();
+        let twice = erode(&grid, &once, &inner);
+        Self {
+            model,
+            grid,
+            weights: ScoreWeights::default(),
+            hull,
+            target,
+            occupied,
+            eroded: [once, twice],
+            arms,
+            body,
+            shell,
+        }
+    }
+
+    /// This scorer with the criterion's weights (the project's `fit.weights`).
+    #[must_use]
+    pub fn with_weights(mut self, weights: ScoreWeights) -> Self {
+        self.weights = weights;
+        self
+    }
+
+    /// The voxel a world point falls in.
+    #[inline]
+    fn voxel(&self, p: DVec3) -> Option<usize> {
+        let rel = (p - DVec3::from(self.grid.origin_cm)) / self.grid.voxel_cm;
+        if rel.x < 0.0 || rel.y < 0.0 || rel.z < 0.0 {
+            return None;
+        }
+        let [nx, ny, nz] = self.grid.dims;
+        let (i, j, k) = (rel.x as usize, rel.y as usize, rel.z as usize);
+        (i < nx && j < ny && k < nz).then(|| i + nx * (j + ny * k))
+    }
+
+    /// Counts of one arm part at a pose; `explained`: target voxels already accounted for.
+    pub fn part_counts(
+        &self,
+        part: Part,
+        pose: &PartPose,
+        explained: Option<&VoxelSet>,
+        coarse: bool,
+    ) -> Counts {
+        let samples = self.arms[part as usize].get(coarse);
+        let mut c = Counts {
+            total: samples.len(),
+            ..Counts::default()
+        };
+        for &local in samples {
+            let Some(v) = self.voxel(pose.origin_cm + pose.rotation * local) else {
+                continue;
+            };
+            c.inside += 1;
+            if !self.hull.contains(v) {
+                c.missed += 1;
+            } else if self.target.contains(v) {
+                c.matched += 1;
+                if !explained.is_some_and(|e| e.contains(v)) {
+                    c.explained_new += 1;
+                }
+            }
+        }
+        if (c.inside as f64) < MIN_INSIDE_SHARE * c.total as f64 {
+            // Cannot be judged: unmatched, and every sample a miss.
+            return Counts {
+                inside: c.total,
+                matched: 0,
+                explained_new: 0,
+                missed: c.total,
+                total: c.total,
+            };
+        }
+        c
+    }
+
+    /// The two-sided score of the torso (trunk, neck, head and the head's shell) per body
+    /// sample.
+    pub fn torso_score(&self, placement: &TorsoPlacement, coarse: bool) -> f64 {
+        let c = self.torso_counts(placement, coarse);
+        if c.body == 0 {
+            return 0.0;
+        }
+        let w = self.weights.depth;
+        let reward = (1.0 - w) * c.hit as f64 + w * c.depth as f64 / DEPTH_LEVELS as f64;
+        (reward - self.weights.miss * c.miss as f64 - self.weights.shell * c.shell as f64)
+            / c.body as f64
+    }
+
+    /// The torso's sample counts at a placement.
+    pub fn torso_counts(&self, placement: &TorsoPlacement, coarse: bool) -> TorsoCounts {
+        let r = placement.world_from_torso_rotation();
+        let o = DVec3::from(placement.position_cm);
+        let body = self.body.get(coarse);
+        let mut c = TorsoCounts {
+            body: body.len(),
+            ..TorsoCounts::default()
+        };
+        for &local in body {
+            if let Some(v) = self.voxel(o + r * local) {
+                if self.hull.contains(v) {
+                    c.hit += 1;
+                    c.depth += 1
+                        + usize::from(self.eroded[0].contains(v))
+                        + usize::from(self.eroded[1].contains(v));
+                } else {
+                    c.miss += 1;
+                }
+            }
+        }
+        c.shell = self
+            .shell
+            .get(coarse)
+            .iter()
+            .filter(|&&local| {
+                self.voxel(o + r * local)
+                    .is_some_and(|v| self.hull.contains(v))
+            })
+            .count();
+        c
+    }
+
+    /// The hull voxels the torso at `placement` accounts for (its parts grown by
+    /// [`EXPLAINED_MARGIN_CM`]).
+    pub fn torso_explained(&self, placement: &TorsoPlacement) -> VoxelSet {
+        let r_inv = placement.world_from_torso_rotation().transpose();
+        let o = DVec3::from(placement.position_cm);
+        let mut set = VoxelSet::new(self.hull.len());
+        for &v in &self.occupied {
+            let p = r_inv * (self.grid.center_of_index(v as usize) - o);
+            if self.model.body.contains(p, EXPLAINED_MARGIN_CM) {
+                set.insert(v as usize);
+            }
+        }
+        set
+    }
+
+    /// Adds the hull voxels inside one arm's parts (at their poses) to `set`.
+    pub fn add_arm_explained(&self, set: &mut VoxelSet, side: Side, poses: &[PartPose; 4]) {
+        let parts = arm_parts(side);
+        for &v in &self.occupied {
+            let c = self.grid.center_of_index(v as usize);
+            if parts
+                .iter()
+                .any(|&p| self.model.part_contains(p, &poses[p as usize], c))
+            {
+                set.insert(v as usize);
+            }
+        }
+    }
+
+    /// Eq. 6 per part, in [`Part::ALL`] order.
+    pub fn ratios(&self, placement: &TorsoPlacement, params_deg: &[f64; PARAM_COUNT]) -> [f64; 4] {
+        let poses = self.model.part_poses(placement, params_deg);
+        Part::ALL.map(|p| self.part_counts(p, &poses[p as usize], None, false).ratio())
+    }
+
+    /// The whole pose's two-sided score per sample (torso and both arms, each arm's reward
+    /// counting only voxels that the torso and the other arm leave unexplained: the left arm
+    /// is placed first). Used to compare whole poses; the search scores part by part.
+    pub fn pose_score(&self, placement: &TorsoPlacement, params_deg: &[f64; PARAM_COUNT]) -> f64 {
+        let w = &self.weights;
+        let n_body = self.body.fine.len() as f64;
+        let torso = self.torso_score(placement, false) * n_body;
+        let poses = self.model.part_poses(placement, params_deg);
+        let mut explained = self.torso_explained(placement);
+        let mut total = torso;
+        let mut samples = n_body;
+        for side in Side::BOTH {
+            let mut c = Counts::default();
+            for part in arm_parts(side) {
+                c.add(self.part_counts(part, &poses[part as usize], Some(&explained), false));
+            }
+            total += c.explained_new as f64 - w.miss * c.missed as f64;
+            samples += c.total as f64;
+            if side == Side::Left {
+                self.add_arm_explained(&mut explained, side, &poses);
+            }
+        }
+        total / samples.max(1.0)
+    }
+
+    /// Samples of the trunk, neck and head on the fine or coarse lattice.
+    pub fn body_sample_count(&self, coarse: bool) -> usize {
+        self.body.get(coarse).len()
+    }
+
+    pub fn sample_count(&self, part: Part) -> usize {
+        self.arms[part as usize].fine.len()
+    }
+}
+
+/// The voxels of `set` (listed in `members`) whose 6 neighbours are all in it.
+fn erode(grid: &Grid, set: &VoxelSet, members: &[u32]) -> VoxelSet {
+    let [nx, ny, nz] = grid.dims;
+    let mut out = VoxelSet::new(set.len());
+    for &v in members {
+        let v = v as usize;
+        let (i, j, k) = (v % nx, (v / nx) % ny, v / (nx * ny));
+        if i == 0 || j == 0 || k == 0 || i + 1 >= nx || j + 1 >= ny || k + 1 >= nz {
+            continue;
+        }
+        let inside = [1, nx, nx * ny]
+            .iter()
+            .all(|&d| set.contains(v - d) && set.contains(v + d));
+        if inside {
+            out.insert(v);
+        }
+    }
+    out
+}
+
+/// The upper arm and forearm of one side.
+pub fn arm_parts(side: Side) -> [Part; 2] {
+    match side {
+        Side::Left => [Part::LeftUpperArm, Part::LeftForearm],
+        Side::Right => [Part::RightUpperArm, Part::RightForearm],
+    }
+}
