@@ -71,13 +71,45 @@ fn tracking_the_default_demo_meets_the_accuracy_targets() {
         on.wrist_err_cm
     );
     assert!(on.angle_rmse_deg <= 5.0, "angle RMSE {}", on.angle_rmse_deg);
-    // The demo's occlusion makes low-match frames, and there the filter must help.
+    // The demo's occlusion hides the left forearm from one camera; the occlusion-aware carve
+    // keeps it (three cameras still see its skin), so those frames stay tracked.
     let occlusion = truth
         .disturbances
         .iter()
         .find(|d| d["kind"] == "occlusion")
         .unwrap();
     let [first, last] = [0, 1].map(|i| occlusion["frames"][i].as_u64().unwrap() as usize);
+    let occluded_wrist: Vec<f64> = runs[0]
+        .frames
+        .iter()
+        .filter(|f| (first..=last).contains(&f.index))
+        .map(|f| {
+            let w = truth.frames[f.index].joints_cm["left_wrist"];
+            (glam::DVec3::from(f.joints_cm[0][2]) - glam::DVec3::from(w)).length()
+        })
+        .collect();
+    let mean = occluded_wrist.iter().sum::<f64>() / occluded_wrist.len() as f64;
+    assert!(mean <= 3.0 * voxel, "occluded left wrist {mean:.2} cm off");
+
+    // The paper's experiment on the same footage: arms carved from skin alone, the torso
+    // fixed. There the occlusion cuts the forearm out of the hull, the frames are low-match,
+    // and the filter's prediction must beat the raw fit.
+    let mut paper = Project::load(&path).unwrap();
+    paper.carve.volume = voxarm::engine::carve::ArmVolume::Silhouette;
+    paper.model.torso = voxarm::engine::body::TorsoMode::Fixed;
+    let pipeline = FramePipeline::new(paper, &path).unwrap();
+    let runs = track::track(
+        &pipeline,
+        &filter,
+        &[true, false],
+        &|_, _| {},
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    let shared = metrics::shared_low_match(&runs);
+    let on = metrics::evaluate(&runs[0], &truth, &shared);
+    let off = metrics::evaluate(&runs[1], &truth, &shared);
+    println!("paper, kalman on: {on:?}\npaper, kalman off: {off:?}");
     let flagged = shared
         .iter()
         .filter(|&&f| (first..=last).contains(&f))
@@ -86,7 +118,13 @@ fn tracking_the_default_demo_meets_the_accuracy_targets() {
         flagged * 2 > last - first,
         "only {flagged} occluded frames flagged low-match"
     );
-    assert!(on.low_match_wrist_err_cm < off.low_match_wrist_err_cm);
+    // The bound: with the filter at most half the raw fit's wrist error there.
+    assert!(
+        on.low_match_wrist_err_cm <= 0.5 * off.low_match_wrist_err_cm,
+        "low-match wrist error on {:.2} cm vs off {:.2} cm",
+        on.low_match_wrist_err_cm,
+        off.low_match_wrist_err_cm
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
