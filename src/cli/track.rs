@@ -150,20 +150,25 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         if let Some(truth) = &truth {
             let m = metrics::evaluate(run, truth, &shared);
             text += &format!(
-                "  vs truth: elbow {:.2} cm mean / {:.2} max, wrist {:.2} cm mean / {:.2} max, angle RMSE {:.2} deg ({:.2} all), wrist on low-match frames {:.2} cm\n",
+                "  vs truth: elbow {:.2} cm mean / {:.2} max, wrist {:.2} cm mean / {:.2} max, angle RMSE {:.2} deg ({:.2} all), wrist on low-match frames {:.2} cm, lost {} frames (a wrist > {} cm off), waist {:.2} cm\n",
                 m.elbow_err_cm.mean,
                 m.elbow_err_cm.max,
                 m.wrist_err_cm.mean,
                 m.wrist_err_cm.max,
                 m.angle_rmse_deg,
                 m.angle_rmse_all_deg,
-                m.low_match_wrist_err_cm
+                m.low_match_wrist_err_cm,
+                m.lost_frames,
+                metrics::LOST_WRIST_CM,
+                m.torso_err_cm.mean
             );
             entry["elbow_err_cm"] = json!(m.elbow_err_cm);
             entry["wrist_err_cm"] = json!(m.wrist_err_cm);
             entry["angle_rmse_deg"] = json!(m.angle_rmse_deg);
             entry["angle_rmse_all_deg"] = json!(m.angle_rmse_all_deg);
             entry["low_match_wrist_err_cm"] = json!(m.low_match_wrist_err_cm);
+            entry["lost_frames"] = json!(m.lost_frames);
+            entry["torso_err_cm"] = json!(m.torso_err_cm);
         }
         runs_json.push(entry);
     }

@@ -12,6 +12,10 @@ use serde::Serialize;
 use super::TrackRun;
 use crate::engine::studio::truth::Truth;
 
+/// A frame is *lost* when a tracked wrist is further than this from the truth (cm): two
+/// forearm radii beyond the model's own shape error, so the arm is no longer on its limb.
+pub const LOST_WRIST_CM: f64 = 10.0;
+
 /// Twist is observable only with the elbow bent more than this.
 pub const TWIST_MIN_ELBOW_DEG: f64 = 20.0;
 
@@ -45,6 +49,10 @@ pub struct Metrics {
     pub low_match_frames: usize,
     /// Mean wrist error over the shared set of low-match frames (flagged by any run).
     pub low_match_wrist_err_cm: f64,
+    /// Frames with a wrist more than [`LOST_WRIST_CM`] from the truth.
+    pub lost_frames: usize,
+    /// Mean distance of the tracked waist from the true one (cm).
+    pub torso_err_cm: MeanMax,
 }
 
 fn joint(truth: &Truth, frame: usize, name: &str) -> Option<DVec3> {
@@ -60,6 +68,8 @@ pub fn evaluate(run: &TrackRun, truth: &Truth, low_match_set: &[usize]) -> Metri
     let mut elbows = Vec::new();
     let mut wrists = Vec::new();
     let mut low_wrists = Vec::new();
+    let mut torso = Vec::new();
+    let mut lost = 0;
     let (mut sq, mut n, mut sq_all, mut n_all) = (0.0, 0usize, 0.0, 0usize);
     for f in run.frames.iter().skip(1) {
         let Some(t) = truth.frames.get(f.index) else {
@@ -76,6 +86,12 @@ pub fn evaluate(run: &TrackRun, truth: &Truth, low_match_set: &[usize]) -> Metri
                 frame_wrist.push(err);
             }
         }
+        if frame_wrist.iter().any(|&e| e > LOST_WRIST_CM) {
+            lost += 1;
+        }
+        torso.push(
+            (DVec3::from(f.placement.position_cm) - DVec3::from(t.placement.position_cm)).length(),
+        );
         if low_match_set.contains(&f.index) {
             low_wrists.extend(frame_wrist);
         }
@@ -101,6 +117,8 @@ pub fn evaluate(run: &TrackRun, truth: &Truth, low_match_set: &[usize]) -> Metri
         angle_rmse_all_deg: rmse(sq_all, n_all),
         low_match_frames: run.frames.iter().skip(1).filter(|f| f.low_match).count(),
         low_match_wrist_err_cm: MeanMax::of(&low_wrists).mean,
+        lost_frames: lost,
+        torso_err_cm: MeanMax::of(&torso),
     }
 }
 
