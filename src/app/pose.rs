@@ -26,7 +26,7 @@ pub enum Command {
     None,
     SetPose(InitialPose),
     /// The arm model's sizes (skeleton lengths, cylinder radii).
-    SetModel(ArmModel),
+    SetModel(Box<ArmModel>),
     /// Run the fitter from the pose shown, on the current frame's volume.
     Refine,
 }
@@ -45,7 +45,7 @@ impl Command {
                 if let Err(e) = model.validate() {
                     return Some(format!("model not changed: {e}"));
                 }
-                doc.edit("model", |p| p.model = model);
+                doc.edit("model", |p| p.model = *model);
                 None
             }
             Command::Refine => Some(refine(doc, data)),
@@ -232,7 +232,7 @@ impl PosePanel {
             command = Command::SetPose(edited);
         }
         if model != doc.project.model {
-            command = Command::SetModel(model);
+            command = Command::SetModel(Box::new(model));
         }
         command
     }

@@ -50,7 +50,7 @@ impl BodyCylinder {
     }
 
     /// A point of the torso frame in the cylinder's own axes (axis along the third).
-    fn to_axes(&self, p: DVec3) -> DVec3 {
+    fn in_axes(&self, p: DVec3) -> DVec3 {
         if self.across {
             DVec3::new(p.x, p.z, p.y)
         } else {
@@ -66,13 +66,13 @@ impl BodyCylinder {
         })
         .into_iter()
         // The axis swap is its own inverse.
-        .map(|p| self.to_axes(p + DVec3::new(cx, cy, 0.0)))
+        .map(|p| self.in_axes(p + DVec3::new(cx, cy, 0.0)))
         .collect()
     }
 
     /// Whether a point of the torso frame lies in the cylinder grown by `margin_cm`.
     pub fn contains(&self, p: DVec3, margin_cm: f64) -> bool {
-        let q = self.to_axes(p);
+        let q = self.in_axes(p);
         let [cx, cy] = self.center_xy_cm;
         let r = [self.radii_cm[0] + margin_cm, self.radii_cm[1] + margin_cm];
         q.z >= self.z_cm[0] - margin_cm
@@ -196,7 +196,7 @@ impl BodyShape {
             ("shell gap", self.shell_gap_cm),
             ("shell thickness", self.shell_thickness_cm),
         ] {
-            if !(v.is_finite() && v >= 0.0 && v <= MAX_BODY_CM) {
+            if !(v.is_finite() && (0.0..=MAX_BODY_CM).contains(&v)) {
                 return Err(what);
             }
         }

@@ -124,10 +124,10 @@ impl<const N: usize> ParamFilter<N> {
         let Some(f) = self.filters.get_mut(i) else {
             return;
         };
-        if let Ok(mut fresh) = ArKalman::new(f.config().clone()) {
-            if fresh.update(value).is_ok() {
-                *f = fresh;
-            }
+        if let Ok(mut fresh) = ArKalman::new(f.config().clone())
+            && fresh.update(value).is_ok()
+        {
+            *f = fresh;
         }
     }
 
