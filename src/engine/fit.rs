@@ -480,7 +480,9 @@ pub fn fit_with(
 
 /// The ratios and score of a given pose, without searching.
 pub fn evaluate(scorer: &FrameScorer<'_>, pose: &BodyPose, config: &FitConfig) -> FitResult {
-    let ratios = scorer.ratios(&pose.placement, &pose.params_deg);
+    let explained = (config.criterion == Criterion::TwoSided)
+        .then(|| scorer.torso_explained(&pose.placement));
+    let ratios = scorer.ratios(&pose.placement, &pose.params_deg, explained.as_ref());
     let (mut m, mut n) = (0.0, 0.0);
     for part in Part::ALL {
         let count = scorer.sample_count(part) as f64;

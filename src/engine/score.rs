@@ -1,7 +1,9 @@
 //! Scoring a body pose against one carved volume.
 //!
 //! Two criteria ([`Criterion`]):
-//! - `paper` (eq. 6): per part, the share of its volume that is carved. One-sided: any pose
+//! - `paper` (eq. 6): per part, the share of its volume that is carved (in a target voxel;
+//!   with the two-sided criterion also a carved voxel the torso accounts for, so the shoulder
+//!   end of an upper arm over a shirt is not taken for a miss). One-sided: any pose
 //!   inside the hull scores about 1, so an arm sunk in the trunk, or lying in the other arm,
 //!   scores as well as the true one. Always reported (the ratios, and the paper's low-match
 //!   threshold), and selectable for the search to reproduce the paper.
@@ -250,13 +252,18 @@ impl<'a> FrameScorer<'a> {
                 continue;
             };
             c.inside += 1;
+            let known = explained.is_some_and(|e| e.contains(v));
             if !self.hull.contains(v) {
                 c.missed += 1;
             } else if self.target.contains(v) {
                 c.matched += 1;
-                if !explained.is_some_and(|e| e.contains(v)) {
+                if !known {
                     c.explained_new += 1;
                 }
+            } else if known {
+                // Carved and the torso's (the shoulder end of an upper arm in the shirt):
+                // eq. 6 counts it as carved, the two-sided reward does not.
+                c.matched += 1;
             }
         }
         if (c.inside as f64) < MIN_INSIDE_SHARE * c.total as f64 {
@@ -348,9 +355,19 @@ impl<'a> FrameScorer<'a> {
     }
 
     /// Eq. 6 per part, in [`Part::ALL`] order.
-    pub fn ratios(&self, placement: &TorsoPlacement, params_deg: &[f64; PARAM_COUNT]) -> [f64; 4] {
+    /// `explained`: the torso's voxels ([`Self::torso_explained`]), which then count as
+    /// carved even where the target is skin only; `None` is the paper's eq. 6 exactly.
+    pub fn ratios(
+        &self,
+        placement: &TorsoPlacement,
+        params_deg: &[f64; PARAM_COUNT],
+        explained: Option<&VoxelSet>,
+    ) -> [f64; 4] {
         let poses = self.model.part_poses(placement, params_deg);
-        Part::ALL.map(|p| self.part_counts(p, &poses[p as usize], None, false).ratio())
+        Part::ALL.map(|p| {
+            self.part_counts(p, &poses[p as usize], explained, false)
+                .ratio()
+        })
     }
 
     /// The whole pose's two-sided score per sample (torso and both arms, each arm's reward
