@@ -21,13 +21,15 @@
 use serde::{Deserialize, Serialize};
 
 use super::model::Part;
-use super::pose::{
-    ArmAngles, BodyPose, PARAM_COUNT, Side, TORSO_PARAM_COUNT, TorsoPlacement,
-    angles_from_directions, arm_in_world,
-};
+use super::pose::{BodyPose, PARAM_COUNT, Side, TorsoPlacement};
 use super::score::{Counts, Criterion, FrameScorer, ScoreWeights, arm_parts};
 use super::voxel::VoxelSet;
 use crate::engine::body::TorsoMode;
+
+mod torso;
+
+pub use torso::fit_torso;
+use torso::refine_torso_with_arms;
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -120,11 +122,6 @@ pub struct FitOptions {
     /// Keep the torso at the start's placement even when the model tracks it.
     pub hold_torso: bool,
 }
-
-/// What counts as one unit of torso motion for the stay penalty: what moves the body's
-/// surface by about 1 cm. Position 1 cm; yaw 4 deg (the shoulder girdle's ends, 14 cm out);
-/// lean 1 deg (the head top, 70 cm above the waist).
-const STAY_UNITS: [f64; TORSO_PARAM_COUNT] = [1.0, 1.0, 1.0, 4.0, 1.0, 1.0];
 
 /// Penalty per squared degree away from the start: breaks ties, never outweighs a voxel.
 const STAY_PENALTY: f64 = 1e-7;
@@ -280,130 +277,6 @@ fn arm_of(params: &[f64; PARAM_COUNT], side: Side) -> [f64; 4] {
     [params[o], params[o + 1], params[o + 2], params[o + 3]]
 }
 
-/// Coordinate descent of the torso's 6 parameters on its own score (module docs).
-pub fn fit_torso(
-    scorer: &FrameScorer<'_>,
-    start: &TorsoPlacement,
-    config: &FitConfig,
-) -> TorsoPlacement {
-    let score = |p: &TorsoPlacement| scorer.torso_score(p, true);
-    descend_torso(scorer, start, config.torso_coarse_step_cm, config, score)
-}
-
-/// The torso again with the fitted arms on it, each arm keeping its segments' directions in
-/// the world (its angles re-solved for every torso candidate, within the limits): the arms'
-/// voxels pin the shoulders, which the trunk alone leaves loose where the hull is fat (the
-/// back, which no camera of a frontal rig sees), and the yaw, which a twisting trunk barely
-/// shows. Returns the torso and the arm angles that go with it.
-fn refine_torso_with_arms(
-    scorer: &FrameScorer<'_>,
-    pose: &BodyPose,
-    explained: &VoxelSet,
-    config: &FitConfig,
-) -> BodyPose {
-    let model = scorer.model;
-    let w = &config.weights;
-    let n_body = scorer.body_sample_count(true) as f64;
-    let world_dirs = Side::BOTH.map(|side| {
-        let a = arm_in_world(&model.skeleton, &pose.placement, &pose.params_deg, side);
-        (a.elbow_cm - a.shoulder_cm, a.wrist_cm - a.elbow_cm)
-    });
-    let arms_for = |p: &TorsoPlacement| {
-        let torso_from_world = p.world_from_torso_rotation().transpose();
-        let mut params = pose.params_deg;
-        for (i, side) in Side::BOTH.into_iter().enumerate() {
-            let previous = ArmAngles::from_params(&pose.params_deg, side);
-            let (u, v) = world_dirs[i];
-            if let Some(a) = angles_from_directions(
-                side,
-                torso_from_world * u,
-                torso_from_world * v,
-                previous.twist_deg,
-            ) {
-                a.write_to(&mut params, side);
-            }
-        }
-        model.clamp(&mut params);
-        params
-    };
-    let score = |p: &TorsoPlacement| {
-        let mut total = scorer.torso_score(p, true) * n_body;
-        let mut samples = n_body;
-        let poses = model.part_poses(p, &arms_for(p));
-        for part in Part::ALL {
-            let c = scorer.part_counts(part, &poses[part as usize], Some(explained), true);
-            total += c.explained_new as f64 - w.miss * c.missed as f64;
-            samples += c.total as f64;
-        }
-        total / samples.max(1.0)
-    };
-    // Small steps only: arms fitted to a wrong torso must not swing it far.
-    let first = 2.0 * config.torso_step_cm;
-    let placement = descend_torso(scorer, &pose.placement, first, config, score);
-    if placement == pose.placement {
-        return *pose;
-    }
-    BodyPose {
-        placement,
-        params_deg: arms_for(&placement),
-    }
-}
-
-fn descend_torso(
-    scorer: &FrameScorer<'_>,
-    start: &TorsoPlacement,
-    first_step_cm: f64,
-    config: &FitConfig,
-    score: impl Fn(&TorsoPlacement) -> f64,
-) -> TorsoPlacement {
-    let model = scorer.model;
-    let mut current = *start;
-    model.clamp_torso(&mut current);
-    let origin = current.params();
-    let stay = config.torso_stay_samples / scorer.body_sample_count(true).max(1) as f64;
-    let score = |p: &TorsoPlacement| {
-        let moved: f64 = p
-            .params()
-            .iter()
-            .zip(&origin)
-            .enumerate()
-            .map(|(d, (a, b))| ((a - b) / STAY_UNITS[d]).powi(2))
-            .sum();
-        score(p) - stay * moved
-    };
-    let mut best = score(&current);
-    let mut step_cm = first_step_cm.max(config.torso_step_cm);
-    loop {
-        for _ in 0..config.torso_rounds {
-            let mut improved = false;
-            for d in 0..TORSO_PARAM_COUNT {
-                // Position in cm, angles in degrees at twice the number.
-                let step = if d < 3 { step_cm } else { 2.0 * step_cm };
-                for dir in [-1.0, 1.0] {
-                    let mut p = current.params();
-                    p[d] += dir * step;
-                    let mut candidate = current.with_params(&p);
-                    model.clamp_torso(&mut candidate);
-                    let s = score(&candidate);
-                    if s > best {
-                        best = s;
-                        current = candidate;
-                        improved = true;
-                    }
-                }
-            }
-            if !improved {
-                break;
-            }
-        }
-        if step_cm <= config.torso_step_cm {
-            break;
-        }
-        step_cm = (step_cm / 2.0).max(config.torso_step_cm);
-    }
-    current
-}
-
 /// Fits the body near `start` (clamped into the limits first).
 pub fn fit(scorer: &FrameScorer<'_>, start: &BodyPose, config: &FitConfig) -> FitResult {
     fit_with(scorer, start, config, FitOptions::default())
@@ -480,8 +353,8 @@ pub fn fit_with(
 
 /// The ratios and score of a given pose, without searching.
 pub fn evaluate(scorer: &FrameScorer<'_>, pose: &BodyPose, config: &FitConfig) -> FitResult {
-    let explained = (config.criterion == Criterion::TwoSided)
-        .then(|| scorer.torso_explained(&pose.placement));
+    let explained =
+        (config.criterion == Criterion::TwoSided).then(|| scorer.torso_explained(&pose.placement));
     let ratios = scorer.ratios(&pose.placement, &pose.params_deg, explained.as_ref());
     let (mut m, mut n) = (0.0, 0.0);
     for part in Part::ALL {
