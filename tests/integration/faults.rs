@@ -3,6 +3,7 @@
 //! (a missing, black, unreadable or wrong-size image, a frame equal to the background, too
 //! few cameras left).
 
+use super::track::calibrate;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 use std::sync::atomic::AtomicBool;
@@ -12,8 +13,7 @@ use image::RgbImage;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use voxarm::engine::calib;
-use voxarm::engine::camera::{Camera, matrix_to_rows};
+use voxarm::engine::camera::Camera;
 use voxarm::engine::carve::{CameraMasks, CarveConfig, Carver, OutsidePolicy};
 use voxarm::engine::fault::{Fault, FaultKind};
 use voxarm::engine::mask::Mask;
@@ -103,23 +103,6 @@ fn partial_carve_equals_the_reference_over_the_cameras_present() {
             assert!(present[c] || b.removed == 0, "absent camera {c} blamed");
         }
     }
-}
-
-fn calibrate(path: &Path) {
-    let mut project = Project::load(path).unwrap();
-    let target = project.load_target(path).unwrap();
-    for cam in &mut project.cameras {
-        let r = calib::calibrate(
-            &cam.name,
-            cam.image_size_px,
-            &target,
-            &cam.correspondences,
-            &project.calibration,
-        )
-        .unwrap();
-        cam.image_from_world = Some(matrix_to_rows(r.camera.image_from_world()));
-    }
-    project.save(path).unwrap();
 }
 
 /// One calibrated studio render shared by the tests below; each damages its own frame.
