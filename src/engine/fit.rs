@@ -367,7 +367,10 @@ pub fn evaluate(scorer: &FrameScorer<'_>, pose: &BodyPose, config: &FitConfig) -
         params_deg: pose.params_deg,
         ratios,
         combined: if n > 0.0 { m / n } else { 0.0 },
-        score: scorer.pose_score(&pose.placement, &pose.params_deg),
+        score: match explained {
+            Some(e) => scorer.pose_score_with(&pose.placement, &pose.params_deg, e),
+            None => scorer.pose_score(&pose.placement, &pose.params_deg),
+        },
         low_match: ratios.iter().any(|&r| r < config.threshold),
     }
 }

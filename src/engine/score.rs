@@ -374,11 +374,22 @@ impl<'a> FrameScorer<'a> {
     /// counting only voxels that the torso and the other arm leave unexplained: the left arm
     /// is placed first). Used to compare whole poses; the search scores part by part.
     pub fn pose_score(&self, placement: &TorsoPlacement, params_deg: &[f64; PARAM_COUNT]) -> f64 {
+        self.pose_score_with(placement, params_deg, self.torso_explained(placement))
+    }
+
+    /// [`Self::pose_score`] with the torso's voxels at `placement` already rasterised
+    /// ([`Self::torso_explained`]).
+    pub fn pose_score_with(
+        &self,
+        placement: &TorsoPlacement,
+        params_deg: &[f64; PARAM_COUNT],
+        torso_explained: VoxelSet,
+    ) -> f64 {
         let w = &self.weights;
         let n_body = self.body.fine.len() as f64;
         let torso = self.torso_score(placement, false) * n_body;
         let poses = self.model.part_poses(placement, params_deg);
-        let mut explained = self.torso_explained(placement);
+        let mut explained = torso_explained;
         let mut total = torso;
         let mut samples = n_body;
         for side in Side::BOTH {
