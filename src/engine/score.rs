@@ -190,10 +190,7 @@ impl<'a> FrameScorer<'a> {
             fine: model.body.shell_samples(s.max(1.0)),
             coarse: model.body.shell_samples(body_spacing),
         };
-        let occupied: Vec<u32> = (0..hull.len())
-            .filter(|&i| hull.contains(i))
-            .map(|i| i as u32)
-            .collect();
+        let occupied: Vec<u32> = hull.indices().map(|i| i as u32).collect();
         let once = erode(&grid, hull, &occupied);
         let inner: Vec<u32> = occupied
             .iter()

@@ -206,11 +206,33 @@ impl VoxelSet {
     pub fn count(&self) -> usize {
         self.words.iter().map(|w| w.count_ones() as usize).sum()
     }
+
+    /// The members, ascending, a word at a time (a sparse hull skips empty words whole).
+    pub fn indices(&self) -> impl Iterator<Item = usize> + '_ {
+        self.words.iter().enumerate().flat_map(|(w, &word)| {
+            let mut bits = word;
+            std::iter::from_fn(move || {
+                (bits != 0).then(|| {
+                    let b = bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    w * 64 + b
+                })
+            })
+        })
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn indices_lists_the_members_in_order() {
+        let members = [0u32, 5, 63, 64, 130, 199];
+        let set = VoxelSet::from_indices(200, &members);
+        let back: Vec<usize> = set.indices().collect();
+        assert_eq!(back, members.map(|m| m as usize));
+    }
 
     #[test]
     fn indices_and_centres_agree() {

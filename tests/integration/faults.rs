@@ -283,8 +283,7 @@ fn a_median_background_leaves_out_unusable_frames_while_most_are_usable() {
     };
     studio::generate(&config, &dir, &|_, _| {}, &AtomicBool::new(false)).unwrap();
     let path = dir.join("project.json");
-    calibrate(&path);
-    let mut project = Project::load(&path).unwrap();
+    let mut project = calibrate(&path);
     // No background images: every camera's background is the median of its frames.
     for cam in &mut project.cameras {
         cam.images.background = None;
