@@ -6,12 +6,19 @@
 //!   prints under "initial_pose").
 //! - `--set NAME=DEG` (repeatable): one motion parameter, by its name in `engine::pose`
 //!   (`left_elbow_flexion=45`).
-//! - `--position X,Y,Z` (cm) and `--yaw DEG`: the torso placement; `--frame K`: the frame
-//!   the pose belongs to.
+//! - `--position X,Y,Z` (cm) and `--yaw DEG`: the torso placement.
+//! - `--auto`: the whole pose found from frame K's hull alone (`engine::fit::auto`);
+//!   `--facing DEG` is the yaw the person faces (the front/back tie-break, default the rest
+//!   pose's, +X).
+//! - `--joints FILE.json`: the pose from 3D joints (`{"joints_cm": [[S, E, W] left, [S, E,
+//!   W] right]}`, world cm) by inverse kinematics within the limits; prints the residuals.
+//! - `--frame K`: the frame to check (and, with an edit, the frame the pose belongs to).
 //! - `--model FILE.json`: the arm model (sizes and joint limits, see `assets/models/arm.json`).
 //!
 //! Edits start from the project's pose (or the rest pose when it has none), are checked
 //! against the model's joint limits, and are saved atomically. Without edits it only prints.
+//! When the project is calibrated it also carves the pose's frame (or `--frame K`) and prints
+//! what the fit sees: the ratios, the score, each arm's confidence and the joints.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -22,8 +29,10 @@ use serde_json::json;
 use super::Outcome;
 use crate::engine::fsutil;
 use crate::engine::model::ArmModel;
-use crate::engine::pose::{PARAM_COUNT, PARAM_NAMES};
+use crate::engine::pipeline::FramePipeline;
+use crate::engine::pose::{BodyPose, PARAM_COUNT, PARAM_NAMES};
 use crate::engine::project::{InitialPose, Project};
+use crate::engine::track::frame::{self, JointsFile, PoseCheck};
 
 #[derive(Debug, clap::Args)]
 #[command(about = "Show or set the initial pose and the arm model of a project")]
@@ -41,9 +50,19 @@ pub struct Args {
     /// Torso yaw about Z in degrees.
     #[arg(long, allow_hyphen_values = true)]
     pub yaw: Option<f64>,
-    /// The frame the pose belongs to (tracking starts there).
+    /// The frame to check; with an edit, the frame the pose belongs to (tracking starts
+    /// there).
     #[arg(long)]
     pub frame: Option<usize>,
+    /// Find the whole pose from the frame's hull alone (no prior pose).
+    #[arg(long, conflicts_with_all = ["from", "joints"])]
+    pub auto: bool,
+    /// With --auto: the yaw the person faces (deg), the front/back tie-break.
+    #[arg(long, allow_hyphen_values = true, requires = "auto")]
+    pub facing: Option<f64>,
+    /// Set the pose from 3D joints: {"joints_cm": [[S, E, W] left, [S, E, W] right]} (cm).
+    #[arg(long, conflicts_with = "from")]
+    pub joints: Option<PathBuf>,
     /// Replace the arm model with this file.
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -77,8 +96,12 @@ fn parse_position(s: &str) -> Result<[f64; 3], String> {
     <[f64; 3]>::try_from(values).map_err(|_| format!("'{s}' needs 3 numbers, X,Y,Z in cm"))
 }
 
-/// The pose after the arguments' edits, not yet checked.
-fn edited_pose(args: &Args, project: &Project) -> anyhow::Result<InitialPose> {
+/// The pose after the arguments' edits, not yet checked, and the joints' residuals (cm) when
+/// it came from `--joints`.
+fn edited_pose(
+    args: &Args,
+    project: &Project,
+) -> anyhow::Result<(InitialPose, Option<[[f64; 3]; 2]>)> {
     let mut pose = match &args.from {
         Some(file) => {
             let text = fsutil::read_to_string(file)?;
@@ -93,6 +116,27 @@ fn edited_pose(args: &Args, project: &Project) -> anyhow::Result<InitialPose> {
             .initial_pose
             .unwrap_or_else(|| project.rest_pose(args.frame.unwrap_or(0))),
     };
+    let mut residual = None;
+    if let Some(file) = &args.joints {
+        let text = fsutil::read_to_string(file)?;
+        let joints: JointsFile = serde_json::from_str(&text).with_context(|| {
+            format!(
+                "{} is not a joints file: it needs \"joints_cm\": [[shoulder, elbow, wrist] of the left arm, [...] of the right], each [x, y, z] in cm",
+                file.display()
+            )
+        })?;
+        if !joints.joints_cm.iter().flatten().flatten().all(|v| v.is_finite()) {
+            anyhow::bail!("{} has a joint coordinate that is not finite", file.display());
+        }
+        let previous = BodyPose {
+            placement: pose.placement,
+            params_deg: pose.params_deg,
+        };
+        let fit = frame::pose_from_joints(&project.model, &joints.joints_cm, &previous);
+        pose.placement = fit.pose.placement;
+        pose.params_deg = fit.pose.params_deg;
+        residual = Some(fit.residual_cm);
+    }
     for &(i, v) in &args.sets {
         pose.params_deg[i] = v;
     }
@@ -105,7 +149,12 @@ fn edited_pose(args: &Args, project: &Project) -> anyhow::Result<InitialPose> {
     if let Some(frame) = args.frame {
         pose.frame = frame;
     }
-    Ok(pose)
+    Ok((pose, residual))
+}
+
+/// The frame's pipeline when the project is calibrated (else why not).
+fn pipeline_of(project: &Project, path: &std::path::Path) -> Result<FramePipeline, String> {
+    FramePipeline::new(project.clone(), path).map_err(|e| e.to_string())
 }
 
 pub fn run(args: &Args) -> anyhow::Result<Outcome> {
@@ -115,12 +164,44 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         project.model = model;
     }
     let edits = args.from.is_some()
+        || args.joints.is_some()
         || !args.sets.is_empty()
         || args.position.is_some()
-        || args.yaw.is_some()
-        || args.frame.is_some();
-    if edits {
-        let pose = edited_pose(args, &project)?;
+        || args.yaw.is_some();
+    let check_frame = args
+        .frame
+        .or(project.initial_pose.map(|p| p.frame))
+        .unwrap_or(0);
+    if project.frame_count > 0 && check_frame >= project.frame_count {
+        anyhow::bail!(
+            "frame {check_frame} is past the end of the sequence ({} frames); give --frame below that",
+            project.frame_count
+        );
+    }
+    let mut pipeline = None;
+    let mut hypotheses = None;
+    if args.auto {
+        let p = FramePipeline::new(project.clone(), &args.project)
+            .context("--auto carves the frame: calibrate the project first (`voxarm calibrate`)")?;
+        let hull = frame::frame_hull(&p, check_frame)?;
+        let (auto, _) = frame::auto_on_hull(&project, &hull, check_frame, args.facing)?;
+        let mut pose = InitialPose {
+            frame: check_frame,
+            placement: auto.result.placement,
+            params_deg: auto.result.params_deg,
+        };
+        for &(i, v) in &args.sets {
+            pose.params_deg[i] = v;
+        }
+        project.model.check_pose(&pose.params_deg)?;
+        project.initial_pose = Some(pose);
+        hypotheses = Some(auto.hypotheses);
+        pipeline = Some(Ok(p));
+    }
+    let mut residual = None;
+    if edits && !args.auto {
+        let (pose, r) = edited_pose(args, &project)?;
+        residual = r;
         if !pose
             .params_deg
             .iter()
@@ -150,12 +231,26 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
             .check_pose(&pose.params_deg)
             .context("the project's initial pose is outside the new model's joint limits; set a pose inside them too (--set)")?;
     }
-    let changed = edits || args.model.is_some();
+    let changed = edits || args.auto || args.model.is_some();
     if changed {
         project
             .save(&args.project)
             .with_context(|| format!("saving {}", args.project.display()))?;
     }
+    // What the fit sees of the (new) pose on the frame, when the frame can be carved.
+    let checked: Option<Result<PoseCheck, String>> = project.initial_pose.map(|pose| {
+        let frame_index = if edits || args.auto { pose.frame } else { check_frame };
+        let pipeline = pipeline
+            .take()
+            .unwrap_or_else(|| pipeline_of(&project, &args.project))?;
+        let hull = frame::frame_hull(&pipeline, frame_index).map_err(|e| e.to_string())?;
+        let scorer = frame::scorer_for(&project, &hull);
+        let body = BodyPose {
+            placement: pose.placement,
+            params_deg: pose.params_deg,
+        };
+        Ok(frame::check(&project, &scorer, frame_index, &body))
+    });
     let mut text = String::new();
     match &project.initial_pose {
         Some(pose) => {
@@ -173,15 +268,84 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
             "no initial pose yet: set one with --set/--from or in the workbench's Pose panel\n",
         ),
     }
+    if let Some(r) = &residual {
+        for (side, r) in ["left", "right"].iter().zip(r) {
+            let _ = writeln!(
+                text,
+                "  {side} joints off by: shoulder {:.1}, elbow {:.1}, wrist {:.1} cm",
+                r[0], r[1], r[2]
+            );
+        }
+    }
+    match &checked {
+        Some(Ok(c)) => {
+            let _ = writeln!(
+                text,
+                "on frame {}: score {:.3}, ratios {:.2} {:.2} {:.2} {:.2}{}, confidence left {:.2}, right {:.2}",
+                c.frame,
+                c.score,
+                c.ratios[0],
+                c.ratios[1],
+                c.ratios[2],
+                c.ratios[3],
+                if c.low_match { " (low match)" } else { "" },
+                c.confidence[0],
+                c.confidence[1],
+            );
+            for (side, j) in ["left", "right"].iter().zip(&c.joints_cm) {
+                let p = |v: [f64; 3]| format!("({:.1}, {:.1}, {:.1})", v[0], v[1], v[2]);
+                let _ = writeln!(
+                    text,
+                    "  {side}: shoulder {}, elbow {}, wrist {} cm",
+                    p(j[0]),
+                    p(j[1]),
+                    p(j[2])
+                );
+            }
+        }
+        Some(Err(why)) => {
+            let _ = writeln!(text, "not checked against the frame: {why}");
+        }
+        None => {}
+    }
     if changed {
         let _ = writeln!(text, "saved {}", args.project.display());
     }
+    let (check_json, check_error) = match checked {
+        Some(Ok(c)) => (Some(c), None),
+        Some(Err(e)) => (None, Some(e)),
+        None => (None, None),
+    };
+    let mut out = json!({
+        "project": args.project.display().to_string(),
+        "initial_pose": project.initial_pose,
+        "saved": changed,
+    });
+    if let Some(c) = check_json {
+        for (k, v) in [
+            ("frame", json!(c.frame)),
+            ("placement", json!(c.placement)),
+            ("params_deg", json!(c.params_deg)),
+            ("ratios", json!(c.ratios)),
+            ("score", json!(c.score)),
+            ("low_match", json!(c.low_match)),
+            ("confidence", json!(c.confidence)),
+            ("joints_cm", json!(c.joints_cm)),
+        ] {
+            out[k] = v;
+        }
+    }
+    if let Some(e) = check_error {
+        out["check_error"] = json!(e);
+    }
+    if let Some(r) = residual {
+        out["residual_cm"] = json!(r);
+    }
+    if let Some(h) = hypotheses {
+        out["hypotheses"] = json!(h);
+    }
     Ok(Outcome {
-        json: json!({
-            "project": args.project.display().to_string(),
-            "initial_pose": project.initial_pose,
-            "saved": changed,
-        }),
+        json: out,
         text,
         exit_code: 0,
     })

@@ -26,6 +26,8 @@ use super::score::{Counts, Criterion, FrameScorer, ScoreWeights, arm_parts};
 use super::voxel::VoxelSet;
 use crate::engine::body::TorsoMode;
 
+pub mod auto;
+pub mod global;
 mod torso;
 
 pub use torso::fit_torso;
@@ -61,6 +63,10 @@ pub struct FitConfig {
     /// First step of a wide arm search (deg) and how many steps it reaches each way.
     pub wide_step_deg: f64,
     pub wide_reach: usize,
+    /// Step of the global arm search's lattice (deg) and how many of its best distinct poses
+    /// are refined ([`global`]).
+    pub global_step_deg: f64,
+    pub global_candidates: usize,
 }
 
 impl Default for FitConfig {
@@ -87,6 +93,8 @@ impl Default for FitConfig {
             torso_stay_samples: 8.0,
             wide_step_deg: 20.0,
             wide_reach: 4,
+            global_step_deg: 20.0,
+            global_candidates: 4,
         }
     }
 }

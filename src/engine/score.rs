@@ -411,6 +411,37 @@ impl<'a> FrameScorer<'a> {
     pub fn sample_count(&self, part: Part) -> usize {
         self.arms[part as usize].fine.len()
     }
+
+    /// Every carved voxel.
+    pub fn hull(&self) -> &VoxelSet {
+        self.hull
+    }
+
+    /// Linear indices of the carved voxels.
+    pub fn occupied(&self) -> &[u32] {
+        &self.occupied
+    }
+
+    /// Per carved voxel (in [`Self::occupied`] order), how many 6-neighbourhood erosions it
+    /// survives: 0 on the hull's surface, about its distance from the surface in voxels
+    /// (in the L1 metric) inside.
+    pub fn depths(&self) -> Vec<u16> {
+        let mut depth = vec![0u16; self.occupied.len()];
+        let mut level: Vec<usize> = (0..self.occupied.len()).collect();
+        let mut set = self.hull.clone();
+        let mut d = 0u16;
+        while !level.is_empty() && d < u16::MAX {
+            let members: Vec<u32> = level.iter().map(|&i| self.occupied[i]).collect();
+            let next_set = erode(&self.grid, &set, &members);
+            level.retain(|&i| next_set.contains(self.occupied[i] as usize));
+            d += 1;
+            for &i in &level {
+                depth[i] = d;
+            }
+            set = next_set;
+        }
+        depth
+    }
 }
 
 /// The voxels of `set` (listed in `members`) whose 6 neighbours are all in it.

@@ -34,6 +34,7 @@ use super::score::FrameScorer;
 use super::silhouette::SilhouetteMode;
 
 pub mod export;
+pub mod frame;
 pub mod metrics;
 
 #[derive(Debug, thiserror::Error)]
