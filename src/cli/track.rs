@@ -131,18 +131,24 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
             "Kalman off"
         };
         let low = run.frames.iter().skip(1).filter(|f| f.low_match).count();
+        let tally = run.reacquire_tally();
         let mut entry = json!({
             "kalman": run.kalman,
             "frames": run.frames.len(),
             "low_match_frames": low,
+            "reacquired_frames": tally.frames,
+            "reacquired": {"left": tally.per_arm[0], "right": tally.per_arm[1]},
+            "global_search_frames": tally.searched_frames,
             "ms_per_frame": run.ms_per_frame(),
             "fit_ms": run.fit_ms,
             "filter_ms": run.filter_ms,
             "pipeline_ms": run.pipeline_ms,
         });
         text += &format!(
-            "{label}: {} frames, {low} low-match, {:.2} ms per frame (fit {:.2}, filter {:.3})\n",
+            "{label}: {} frames, {low} low-match, {} re-acquired (searched {}), {:.2} ms per frame (fit {:.2}, filter {:.3})\n",
             run.frames.len(),
+            tally.frames,
+            tally.searched_frames,
             run.ms_per_frame(),
             run.fit_ms,
             run.filter_ms

@@ -93,7 +93,7 @@ impl Default for FitConfig {
             torso_stay_samples: 8.0,
             wide_step_deg: 20.0,
             wide_reach: 4,
-            global_step_deg: 20.0,
+            global_step_deg: 15.0,
             global_candidates: 4,
         }
     }

@@ -73,6 +73,14 @@ impl Side {
         }
     }
 
+    /// The other arm.
+    pub fn other(self) -> Side {
+        match self {
+            Side::Left => Side::Right,
+            Side::Right => Side::Left,
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Side::Left => "left",

@@ -121,16 +121,16 @@ pub fn auto_pose(
     let mut hypotheses: Vec<Hypothesis> = torsos
         .par_iter()
         .map(|placement| {
+            let options = FitOptions {
+                wide: [false; 2],
+                hold_torso: !options.torso_observable,
+            };
+            // Twice: the torso's refinement with the arms riding on it moves it in small
+            // steps, and the second pass starts where the first one stopped.
             let pose = arms_for(scorer, &search, placement);
-            let fitted = fit_with(
-                scorer,
-                &pose,
-                &search,
-                FitOptions {
-                    wide: [false; 2],
-                    hold_torso: !options.torso_observable,
-                },
-            );
+            let first = fit_with(scorer, &pose, &search, options);
+            let second = fit_with(scorer, &first.pose(), &search, options);
+            let fitted = if second.score > first.score { second } else { first };
             Hypothesis {
                 placement: fitted.placement,
                 params_deg: fitted.params_deg,

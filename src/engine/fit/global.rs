@@ -3,11 +3,12 @@
 //! refined by the local search. Used for the automatic first pose and to re-acquire an arm
 //! the tracker has lost (see the [parent module](super)).
 //!
-//! The lattice steps `global_step_deg` (20 deg: the elbow moves 10 cm, the wrist up to 19 cm,
-//! about two arm radii, so a lattice pose overlaps the true arm where the local search can
-//! take over) over flexion, abduction and the elbow, and 1.5 times that over the twist
+//! The lattice steps `global_step_deg` (15 deg: the elbow moves 8 cm, the wrist up to 15 cm,
+//! so a lattice pose half a step off still overlaps the true limb, forearm included, and the
+//! local search takes over) over flexion, abduction and the elbow, and 1.5 times that over the twist
 //! (which moves only the forearm, and only when the elbow is bent); a straight elbow has one
-//! twist. That is about 10 000 poses per arm on the coarse sample lattice.
+//! twist. That is about 30 000 poses per arm on the coarse sample lattice, most of them skipped
+//! with their upper arm ([`PRUNE_UPPER_SCORE`]).
 
 use glam::DVec3;
 
@@ -19,6 +20,12 @@ use crate::engine::voxel::VoxelSet;
 /// Lattice poses whose elbow and wrist both lie within this of a better one's are the same
 /// candidate (cm): a quarter of the upper arm.
 const DISTINCT_CM: f64 = 8.0;
+
+/// Upper-arm lattice poses scoring under this (per sample) are not searched further: more
+/// of the upper arm lies outside the hull than in voxels nothing else explains. A true arm's
+/// upper arm half a lattice step off still lies mostly in its limb (its elbow end a few
+/// centimetres out), well above this.
+const PRUNE_UPPER_SCORE: f64 = -0.25;
 
 /// One arm pose the global search found, with its score (the two-sided arm score per
 /// sample, fine lattice).
@@ -60,6 +67,10 @@ impl ArmSearch<'_, '_> {
         let mut scored: Vec<([f64; 4], f64)> = Vec::new();
         for &f in &flexions {
             for &a in &abductions {
+                // An upper arm mostly in the air cannot be the arm: skip its forearms.
+                if self.score(&[f, a, 0.0, 0.0], true, false, true) < PRUNE_UPPER_SCORE {
+                    continue;
+                }
                 for &e in &elbows {
                     let straight = e.abs() < 0.5 * step;
                     for &t in &twists {

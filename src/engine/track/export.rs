@@ -210,7 +210,9 @@ mod tests {
             score: 1.0,
             low_match: false,
             used_prediction: false,
-            wide_search: [false; 2],
+            global_search: [false; 2],
+            reacquired: [false; 2],
+            confidence: [1.0; 2],
             joints_cm: super::super::joints_of(model, placement, p),
             faults: Vec::new(),
         }

@@ -10,9 +10,16 @@
 //! With the filter on, every parameter has its AR(h) Kalman filter, the torso's 6 included.
 //! An arm with a low-match part (eq. 6 under the threshold) gives no measurement and its
 //! prediction stands; a frame without a hull (too few usable cameras) lets every prediction
-//! stand. A prediction stands for at most `filter.max_predict_s`: an arm low for longer is
-//! searched over a wide range, and when found its filters restart there. With the filter off
-//! the raw fit stands, and an arm low for as long is searched wide too. With both runs
+//! stand. A prediction stands for at most `filter.max_predict_s`.
+//!
+//! **Lost and found**: per frame and arm a confidence ([`frame::arm_confidence`]: the arm's
+//! two-sided score on the voxels the torso and the other arm leave unexplained). An arm whose
+//! confidence stays under [`REACQUIRE_BELOW`] for [`REACQUIRE_AFTER_FRAMES`] frames, or
+//! whose prediction has stood for `filter.max_predict_s`, is searched for by the global arm
+//! search of the automatic pose ([`fit::global`]); when that finds a pose
+//! [`REACQUIRE_MARGIN`] more confident, the arm is *re-acquired* there (its filters restart
+//! there, `reacquired` in the exports). With the filter off the raw fit stands, and arms are
+//! re-acquired the same way. With both runs
 //! requested, both use the same carved volumes. A bad camera image or silhouette never stops
 //! the run: the camera is left out of that frame and the fault recorded.
 
@@ -25,12 +32,12 @@ use super::body::TorsoMode;
 use super::carve::{ArmVolume, Hull};
 use super::fault::Fault;
 use super::filter::{FilterError, PoseFilter, PoseFilterConfig, TorsoFilter};
-use super::fit::{self, FitOptions, FitResult};
+use super::fit::{self, FitConfig, FitOptions, FitResult};
 use super::model::ArmModel;
 use super::pipeline::{FramePipeline, PipelineError};
 use super::pose::{BodyPose, PARAM_COUNT, Side, TorsoPlacement, arm_in_world};
 use super::project::{InitialPose, Project};
-use super::score::FrameScorer;
+use super::score::{Criterion, FrameScorer};
 use super::silhouette::SilhouetteMode;
 
 pub mod export;
@@ -76,8 +83,13 @@ pub struct TrackFrame {
     pub low_match: bool,
     /// The filter's prediction replaced the measurement of at least one arm.
     pub used_prediction: bool,
-    /// Per arm (left, right): searched over a wide range (its prediction stood too long).
-    pub wide_search: [bool; 2],
+    /// Per arm (left, right): searched for by the global search this frame.
+    pub global_search: [bool; 2],
+    /// Per arm: the global search's pose replaced the tracked one (the arm was re-acquired).
+    pub reacquired: [bool; 2],
+    /// Per arm: its confidence in the output pose ([`frame::arm_confidence`]); NaN without a
+    /// hull.
+    pub confidence: [f64; 2],
     /// Shoulder, elbow, wrist per side (world cm) of the output pose.
     pub joints_cm: [[[f64; 3]; 3]; 2],
     /// Cameras left out of this frame, and why (empty on a clean frame).
@@ -96,7 +108,29 @@ pub struct TrackRun {
     pub pipeline_ms: f64,
 }
 
+/// How often a run searched for an arm globally and re-acquired one.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct ReacquireTally {
+    /// Frames with at least one arm re-acquired, and per arm (left, right).
+    pub frames: usize,
+    pub per_arm: [usize; 2],
+    /// Frames with at least one global search.
+    pub searched_frames: usize,
+}
+
 impl TrackRun {
+    pub fn reacquire_tally(&self) -> ReacquireTally {
+        let mut t = ReacquireTally::default();
+        for f in &self.frames {
+            t.frames += usize::from(f.reacquired.iter().any(|&r| r));
+            t.searched_frames += usize::from(f.global_search.iter().any(|&r| r));
+            for i in 0..2 {
+                t.per_arm[i] += usize::from(f.reacquired[i]);
+            }
+        }
+        t
+    }
+
     /// Median time per frame of the whole chain (decode, silhouettes, carve, fit, filter).
     pub fn ms_per_frame(&self) -> f64 {
         self.pipeline_ms + self.fit_ms + self.filter_ms
@@ -133,6 +167,8 @@ struct Runner {
     last_fit: BodyPose,
     /// Per arm, consecutive frames without a usable measurement.
     low_run: [usize; 2],
+    /// Per arm, consecutive frames with a confidence under [`REACQUIRE_BELOW`].
+    doubt_run: [usize; 2],
     frames: Vec<TrackFrame>,
     fit_ms: Vec<f64>,
     filter_ms: Vec<f64>,
@@ -172,6 +208,7 @@ impl Runner {
             last_good: pose,
             last_fit: pose,
             low_run: [0; 2],
+            doubt_run: [0; 2],
             frames: Vec::new(),
             fit_ms: Vec::new(),
             filter_ms: Vec::new(),
@@ -197,7 +234,7 @@ impl Runner {
             // No hull: every prediction (or, filter off, the previous pose) stands.
             let pose = self.close_without_measurement(predicted);
             self.filter_ms.push(t.elapsed().as_secs_f64() * 1e3);
-            self.push(input, pose, predicted, None, [false; 2], model);
+            self.push(input, pose, predicted, None, model);
             return;
         };
         let candidates = if self.filters.is_some() {
@@ -206,17 +243,77 @@ impl Runner {
             vec![self.previous]
         };
         let start = fit::best_start(scorer, &candidates, &project.fit).unwrap_or(predicted);
-        let wide = [0, 1].map(|i| self.low_run[i] >= max_low);
         let options = FitOptions {
-            wide,
+            wide: [false; 2],
             hold_torso: !torso_observable(project),
         };
         let result = fit::fit_with(scorer, &start, &project.fit, options);
+        let found = self.reacquire(scorer, &project.fit, result, max_low);
         self.fit_ms.push(t.elapsed().as_secs_f64() * 1e3);
         let t = Instant::now();
-        let pose = self.close_with_fit(&result, wide, project);
+        let pose = self.close_with_fit(&found.result, found.taken, project);
         self.filter_ms.push(t.elapsed().as_secs_f64() * 1e3);
-        self.push(input, pose, start, Some(&result), wide, model);
+        self.push(input, pose, start, Some(&found), model);
+        if let Some(frame) = self.frames.last_mut() {
+            frame.confidence = frame::arm_confidence(
+                scorer,
+                &project.fit,
+                &BodyPose {
+                    placement: frame.placement,
+                    params_deg: frame.params_deg,
+                },
+            );
+        }
+    }
+
+    /// The global search for each arm that is due (module docs), on the frame's fit.
+    fn reacquire(
+        &mut self,
+        scorer: &FrameScorer<'_>,
+        config: &FitConfig,
+        result: FitResult,
+        max_low: usize,
+    ) -> Found {
+        let confidence = frame::arm_confidence(scorer, config, &result.pose());
+        let mut found = Found {
+            result,
+            searched: [false; 2],
+            taken: [false; 2],
+        };
+        let low = low_arms(&found.result, config.threshold);
+        let search = FitConfig {
+            criterion: Criterion::TwoSided,
+            ..*config
+        };
+        let mut pose = found.result.pose();
+        for (i, side) in Side::BOTH.into_iter().enumerate() {
+            self.doubt_run[i] = if confidence[i] < REACQUIRE_BELOW {
+                self.doubt_run[i] + 1
+            } else {
+                0
+            };
+            let stood = self.low_run[i] + usize::from(low[i]) >= max_low;
+            if self.doubt_run[i] < REACQUIRE_AFTER_FRAMES && !stood {
+                continue;
+            }
+            found.searched[i] = true;
+            let mut explained = scorer.torso_explained(&pose.placement);
+            let poses = scorer.model.part_poses(&pose.placement, &pose.params_deg);
+            scorer.add_arm_explained(&mut explained, side.other(), &poses);
+            let best = fit::global::search_arm(scorer, &search, side, &pose, Some(&explained));
+            if let Some(best) = best.first()
+                && best.score > confidence[i] + REACQUIRE_MARGIN
+            {
+                let o = side.offset();
+                pose.params_deg[o..o + 4].copy_from_slice(&best.arm_deg);
+                found.taken[i] = true;
+                self.doubt_run[i] = 0;
+            }
+        }
+        if found.taken.iter().any(|&t| t) {
+            found.result = fit::evaluate(scorer, &pose, config);
+        }
+        found
     }
 
     fn close_without_measurement(&mut self, predicted: BodyPose) -> BodyPose {
@@ -234,14 +331,10 @@ impl Runner {
         }
     }
 
-    /// Feeds the fit to the filters (arms with a low-match part skipped; a wide-searched
-    /// arm that was found restarts its filters there) and returns the output pose.
+    /// Feeds the fit to the filters (arms with a low-match part skipped; a re-acquired arm
+    /// restarts its filters there) and returns the output pose.
     fn close_with_fit(&mut self, fit: &FitResult, wide: [bool; 2], project: &Project) -> BodyPose {
-        let threshold = project.fit.threshold;
-        let low = Side::BOTH.map(|side| {
-            let o = side.offset() / 2;
-            fit.ratios[o..o + 2].iter().any(|&r| r < threshold)
-        });
+        let low = low_arms(fit, project.fit.threshold);
         self.last_fit = fit.pose();
         for (i, side) in Side::BOTH.into_iter().enumerate() {
             let o = side.offset();
@@ -289,10 +382,10 @@ impl Runner {
         input: &FrameInput<'_>,
         pose: BodyPose,
         start: BodyPose,
-        fit: Option<&FitResult>,
-        wide: [bool; 2],
+        found: Option<&Found>,
         model: &ArmModel,
     ) {
+        let fit = found.map(|f| &f.result);
         let mut pose = pose;
         model.clamp(&mut pose.params_deg);
         model.clamp_torso(&mut pose.placement);
@@ -310,12 +403,40 @@ impl Runner {
             score: fit.map_or(f64::NAN, |f| f.score),
             low_match: fit.is_none_or(|f| f.low_match),
             used_prediction: fit.is_none() || skipped,
-            wide_search: wide,
+            global_search: found.map_or([false; 2], |f| f.searched),
+            reacquired: found.map_or([false; 2], |f| f.taken),
+            confidence: [f64::NAN; 2],
             joints_cm: joints_of(model, &pose.placement, &pose.params_deg),
             faults: input.faults.clone(),
         });
     }
 }
+
+/// A frame's fit after the global searches.
+struct Found {
+    result: FitResult,
+    /// Per arm: searched globally; re-acquired (the search's pose taken).
+    searched: [bool; 2],
+    taken: [bool; 2],
+}
+
+/// Per arm, whether a part is under the low-match threshold (eq. 6).
+fn low_arms(fit: &FitResult, threshold: f64) -> [bool; 2] {
+    Side::BOTH.map(|side| {
+        let o = side.offset() / 2;
+        fit.ratios[o..o + 2].iter().any(|&r| r < threshold)
+    })
+}
+
+/// An arm with a confidence under this is doubtful: less than half its samples explain the
+/// limb's voxels (one lying in its limb explains nearly all; one a radius off, about half).
+pub const REACQUIRE_BELOW: f64 = 0.5;
+/// Doubtful frames in a row before the global search: one frame may be an arm passing
+/// through the trunk's margin; two at 30 fps is a fifteenth of a second.
+pub const REACQUIRE_AFTER_FRAMES: usize = 2;
+/// How much more confident the global search's pose must be to replace the tracked arm: a
+/// tenth of the arm's samples, well above the noise of a silhouette's rim.
+pub const REACQUIRE_MARGIN: f64 = 0.1;
 
 /// Median of timings (NaN when empty), shared by `track` and `voxarm bench`.
 pub fn median(values: &mut [f64]) -> f64 {
@@ -378,14 +499,18 @@ pub fn track(
                     placement: initial.placement,
                     params_deg: initial.params_deg,
                 };
-                let first = input
-                    .scorer
-                    .as_ref()
-                    .map(|s| fit::evaluate(s, &pose, &project.fit));
-                runner.push(&input, pose, pose, first.as_ref(), [false; 2], model);
+                let first = input.scorer.as_ref().map(|s| Found {
+                    result: fit::evaluate(s, &pose, &project.fit),
+                    searched: [false; 2],
+                    taken: [false; 2],
+                });
+                runner.push(&input, pose, pose, first.as_ref(), model);
                 // The initial pose is the output, whatever its match.
                 if let Some(f) = runner.frames.last_mut() {
                     f.used_prediction = false;
+                    if let Some(s) = &input.scorer {
+                        f.confidence = frame::arm_confidence(s, &project.fit, &pose);
+                    }
                 }
                 continue;
             }
