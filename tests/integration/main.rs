@@ -1,5 +1,6 @@
 //! voxarm's integration tests, one binary with a module per topic (keeps link time down).
 
+mod auto_pose;
 mod bad_inputs;
 mod calib;
 mod calib_formats;

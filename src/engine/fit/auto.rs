@@ -305,6 +305,40 @@ fn arms_for(scorer: &FrameScorer<'_>, config: &FitConfig, placement: &TorsoPlace
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::engine::model::ArmModel;
+    use crate::engine::voxel::Grid;
+
+    #[test]
+    fn an_empty_or_shapeless_hull_is_no_person() {
+        let model = ArmModel::default();
+        let grid = Grid {
+            origin_cm: [-50.0, -50.0, -60.0],
+            voxel_cm: 1.0,
+            dims: [100, 100, 140],
+        };
+        let options = AutoOptions {
+            facing_deg: 0.0,
+            torso_observable: true,
+            placement: TorsoPlacement::default(),
+        };
+        let empty = VoxelSet::new(grid.len());
+        let scorer = FrameScorer::new(&model, grid, &empty, &empty);
+        let err = auto_pose(&scorer, &FitConfig::default(), &options).unwrap_err();
+        assert!(matches!(err, AutoError::NoPerson { voxels: 0, .. }), "{err}");
+        assert!(err.to_string().contains("no person in the hull"));
+        // A flat slab as big as a body: carved, but nothing a torso fits in.
+        let mut slab = VoxelSet::new(grid.len());
+        for i in 0..100 {
+            for j in 0..100 {
+                for k in 0..3 {
+                    slab.insert(grid.index(i, j, k));
+                }
+            }
+        }
+        let scorer = FrameScorer::new(&model, grid, &slab, &slab);
+        let err = auto_pose(&scorer, &FitConfig::default(), &options).unwrap_err();
+        assert!(matches!(err, AutoError::NoBody { .. }), "{err}");
+    }
 
     #[test]
     fn yaws_compare_modulo_a_turn() {
