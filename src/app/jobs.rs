@@ -66,6 +66,11 @@ impl<T: Send + 'static> Job<T> {
         self.context.cancel.store(true, Ordering::Relaxed);
     }
 
+    /// Cancel was asked for (the worker may still finish; its result is then dropped).
+    pub fn is_cancelled(&self) -> bool {
+        self.context.cancel.load(Ordering::Relaxed)
+    }
+
     pub fn is_running(&self) -> bool {
         self.handle.as_ref().is_some_and(|h| !h.is_finished())
     }

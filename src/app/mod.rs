@@ -2,9 +2,10 @@
 //!
 //! The App owns the open [`Document`] (project, derived calibration, undo history,
 //! autosave), the frame worker that processes the current frame off the UI thread, the
-//! long-running jobs (studio rendering, tracking) and one struct per panel. Panels own only
-//! UI state and return `#[must_use]` commands that the App applies after drawing. With no
-//! project given the workbench opens the built-in demo, rendering it on first run.
+//! long-running jobs (studio rendering, tracking, the automatic pose) and one struct per
+//! panel. Panels own only UI state and return `#[must_use]` commands that the App applies
+//! after drawing. With no project given the workbench opens the built-in demo, rendering it
+//! on first run.
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -235,6 +236,7 @@ impl WorkbenchApp {
                 self.frame_error = None;
                 self.textures = None;
                 self.track = track::TrackPanel::new();
+                self.pose.forget_project();
                 self.worker.reset();
             }
             Err(e) => self.set_status(
@@ -347,6 +349,11 @@ impl WorkbenchApp {
             } else {
                 Level::Info
             };
+            self.set_status(level, text);
+        }
+        if let Some(doc) = &mut self.doc
+            && let Some((level, text)) = self.pose.poll(doc)
+        {
             self.set_status(level, text);
         }
         if let Some((purpose, picked)) = self.dialogs.poll() {
@@ -502,6 +509,10 @@ impl eframe::App for WorkbenchApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
         self.poll_jobs();
+        if self.pose.auto_job.is_some() {
+            // Collect the automatic pose even when the Pose panel is not shown.
+            ctx.request_repaint_after(jobs::PROGRESS_REPAINT);
+        }
         self.shortcuts(&ctx);
         self.step_playback(&ctx);
         self.pump_worker(&ctx);

@@ -1,19 +1,24 @@
 //! The Pose panel: fit the first frame by hand. The 8 motion parameters as sliders with
 //! numeric fields (degrees, within the model's joint limits), the torso placement, the model
 //! drawn over every camera image and in the 3D view, live per-part match ratios (eq. 6)
-//! against the threshold, and Refine (the fitter, from the pose shown). The pose set here is
-//! the project's initial pose for tracking.
+//! against the threshold with each arm's confidence, Refine (the fitter, from the pose
+//! shown) and Auto (the automatic pose from the frame's hull alone, a worker job). The pose
+//! set here is the project's initial pose for tracking.
 
 use egui::Color32;
 
+use super::Level;
 use super::document::Document;
 use super::frame_worker::FrameData;
+use super::jobs::Job;
 use super::views::{self, FrameTextures, MaskView, PART_COLOURS};
 use crate::engine::fit::{self, FitResult};
 use crate::engine::model::{ArmModel, Part};
 use crate::engine::pose::PARAM_NAMES;
 use crate::engine::project::{InitialPose, Project};
 use crate::engine::score::FrameScorer;
+use crate::engine::track::REACQUIRE_BELOW;
+use crate::engine::track::frame::{self as frame_pose, FramePoseError, PoseCheck};
 
 /// Width of the settings column, points.
 pub const SIDE_WIDTH: f32 = 340.0;
@@ -29,6 +34,9 @@ pub enum Command {
     SetModel(Box<ArmModel>),
     /// Run the fitter from the pose shown, on the current frame's volume.
     Refine,
+    /// Find the pose from the current frame's volume alone: the App starts
+    /// [`PosePanel::start_auto`] (a job; [`Command::apply`] does nothing with it).
+    Auto,
 }
 
 impl Command {
@@ -49,6 +57,7 @@ impl Command {
                 None
             }
             Command::Refine => Some(refine(doc, data)),
+            Command::Auto => None,
         }
     }
 }
@@ -103,8 +112,24 @@ pub fn current_match(project: &Project, data: Option<&FrameData>) -> Option<FitR
     })
 }
 
+/// What an Auto job found, with what it ran on.
+pub struct AutoFound {
+    /// The document generation of the project and hull the search ran on.
+    pub generation: u64,
+    pub pose: InitialPose,
+    pub check: PoseCheck,
+}
+
+/// What the per-arm confidence shown was computed from: the document generation (pose,
+/// model, fit settings) and the frame data's generation and frame (the hull).
+type ConfidenceKey = (u64, u64, usize);
+
 pub struct PosePanel {
     pub view: MaskView,
+    /// The automatic pose running on a worker, if any.
+    pub auto_job: Option<Job<AutoFound>>,
+    /// The last per-arm confidence (left, right), recomputed only when its key changes.
+    confidence: Option<(ConfidenceKey, [f64; 2])>,
 }
 
 impl Default for PosePanel {
@@ -112,6 +137,8 @@ impl Default for PosePanel {
     fn default() -> Self {
         Self {
             view: MaskView::ImageOnly,
+            auto_job: None,
+            confidence: None,
         }
     }
 }
@@ -128,10 +155,16 @@ impl PosePanel {
         ui.heading("Pose (first frame by hand)");
         let Some(pose) = doc.project.initial_pose else {
             ui.label("The project has no initial pose yet.");
-            if ui.button("Start from the rest pose").clicked() {
-                return Command::SetPose(doc.project.rest_pose(frame));
-            }
-            return Command::None;
+            let mut command = Command::None;
+            ui.horizontal(|ui| {
+                if ui.button("Start from the rest pose").clicked() {
+                    command = Command::SetPose(doc.project.rest_pose(frame));
+                }
+                if self.auto_ui(ui) {
+                    command = Command::Auto;
+                }
+            });
+            return command;
         };
         let mut edited = pose;
         ui.horizontal(|ui| {
@@ -208,6 +241,9 @@ impl PosePanel {
                     });
                 }
                 ui.label(format!("combined {:.1} %", 100.0 * result.combined));
+                if let Some(c) = self.confidence(doc, data) {
+                    confidence_ui(ui, c);
+                }
             }
             None => {
                 ui.weak("(waiting for the carved volume of this frame)");
@@ -221,13 +257,18 @@ impl PosePanel {
             ui.selectable_value(&mut self.view, MaskView::Overlay, "with the mask");
         });
         let mut command = Command::None;
-        if ui
-            .button("Refine")
-            .on_hover_text("Run the fitter from this pose on the current frame's volume")
-            .clicked()
-        {
-            command = Command::Refine;
-        }
+        ui.horizontal(|ui| {
+            if ui
+                .button("Refine")
+                .on_hover_text("Run the fitter from this pose on the current frame's volume")
+                .clicked()
+            {
+                command = Command::Refine;
+            }
+            if self.auto_ui(ui) {
+                command = Command::Auto;
+            }
+        });
         if edited != pose {
             command = Command::SetPose(edited);
         }
@@ -235,6 +276,136 @@ impl PosePanel {
             command = Command::SetModel(Box::new(model));
         }
         command
+    }
+
+    /// Drops what belongs to the project that was open (a running Auto job's result, the
+    /// cached confidence): generations restart with each project.
+    pub fn forget_project(&mut self) {
+        self.auto_job = None;
+        self.confidence = None;
+    }
+
+    /// The Auto button, or the running job with Cancel; true when Auto was clicked.
+    fn auto_ui(&self, ui: &mut egui::Ui) -> bool {
+        if let Some(job) = &self.auto_job {
+            ui.spinner();
+            ui.label(format!("{}...", job.title));
+            if ui.button("Cancel").clicked() {
+                job.cancel();
+            }
+            ui.ctx()
+                .request_repaint_after(super::jobs::PROGRESS_REPAINT);
+            return false;
+        }
+        ui.button("Auto")
+            .on_hover_text(
+                "Find the whole pose (torso and arms) from this frame's volume alone, \
+                 with no pose to start from",
+            )
+            .clicked()
+    }
+
+    /// Starts the automatic pose on the current frame's hull; the text for the status bar,
+    /// or why it cannot start.
+    pub fn start_auto(
+        &mut self,
+        doc: &Document,
+        data: Option<&FrameData>,
+        frame: usize,
+    ) -> Result<String, String> {
+        if self.auto_job.is_some() {
+            return Err("the automatic pose is already running".into());
+        }
+        let Some(data) = data.filter(|d| d.frame == frame && d.generation == doc.generation) else {
+            return Err(
+                "Auto needs the carved volume of this frame: wait for it (status bar)".into(),
+            );
+        };
+        let hull = match &data.hull {
+            Ok(hull) => hull.clone(),
+            Err(reason) => {
+                let reason = reason.clone();
+                return Err(FramePoseError::NoHull { frame, reason }.to_string());
+            }
+        };
+        let project = doc.project.clone();
+        let generation = doc.generation;
+        let title = format!("finding the pose on frame {frame}");
+        let text = format!("{title}...");
+        self.auto_job = Some(Job::start(title, move |ctx| {
+            let (auto, check) = frame_pose::auto_on_hull(&project, &hull, frame, None)
+                .map_err(|e| e.to_string())?;
+            ctx.progress(1, 1);
+            let pose = InitialPose {
+                frame,
+                placement: auto.result.placement,
+                params_deg: auto.result.params_deg,
+            };
+            Ok(AutoFound {
+                generation,
+                pose,
+                check,
+            })
+        }));
+        Ok(text)
+    }
+
+    /// Collects a finished Auto job: its pose becomes the initial pose (one undoable edit).
+    /// Returns the status line when one finished.
+    pub fn poll(&mut self, doc: &mut Document) -> Option<(Level, String)> {
+        let job = self.auto_job.as_mut()?;
+        let result = job.take_result()?;
+        let cancelled = job.is_cancelled();
+        self.auto_job = None;
+        if cancelled {
+            return Some((Level::Info, "automatic pose cancelled".into()));
+        }
+        Some(match result {
+            Err(e) => (Level::Error, format!("no automatic pose: {e}")),
+            Ok(found) if found.generation != doc.generation => (
+                Level::Warning,
+                "the project changed while the automatic pose ran: not applied; press Auto again"
+                    .into(),
+            ),
+            Ok(found) => {
+                doc.edit("auto pose", |p| p.initial_pose = Some(found.pose));
+                let [l, r] = found.check.confidence;
+                let level = if l.min(r) < REACQUIRE_BELOW {
+                    Level::Warning
+                } else {
+                    Level::Info
+                };
+                let doubt = if level == Level::Warning {
+                    " (an arm is doubtful: check it over the images)"
+                } else {
+                    ""
+                };
+                (
+                    level,
+                    format!(
+                        "auto pose on frame {}: score {:.3}, arm confidence left {l:.2}, right {r:.2}{doubt}",
+                        found.pose.frame, found.check.score
+                    ),
+                )
+            }
+        })
+    }
+
+    /// Per arm, the confidence of the project's initial pose on the frame's hull (cached).
+    fn confidence(&mut self, doc: &Document, data: Option<&FrameData>) -> Option<[f64; 2]> {
+        let pose = doc.project.initial_pose?;
+        let data = data?;
+        let hull = data.hull.as_ref().ok()?;
+        let key = (doc.generation, data.generation, data.frame);
+        if let Some((k, c)) = self.confidence
+            && k == key
+        {
+            return Some(c);
+        }
+        let scorer = frame_pose::scorer_for(&doc.project, hull);
+        let c = frame_pose::arm_confidence(&scorer, &doc.project.fit, &pose.body());
+        self.confidence = Some((key, c));
+        Some(c)
     }
 
     /// The cameras' images with the model's outline.
@@ -266,6 +437,26 @@ impl PosePanel {
             }
         });
     }
+}
+
+/// Each arm's confidence, red when doubtful.
+fn confidence_ui(ui: &mut egui::Ui, confidence: [f64; 2]) {
+    ui.horizontal(|ui| {
+        ui.label("arm confidence");
+        for (name, c) in ["left", "right"].iter().zip(confidence) {
+            let text = format!("{name} {c:.2}");
+            if c < REACQUIRE_BELOW {
+                ui.colored_label(ui.visuals().error_fg_color, format!("{text} doubtful"));
+            } else {
+                ui.label(text);
+            }
+        }
+    })
+    .response
+    .on_hover_text(
+        "The arm's two-sided score on the voxels the torso and the other arm leave \
+         unexplained: near 1 for an arm lying in its limb, under 0.5 doubtful",
+    );
 }
 
 /// Model sizes: the skeleton and each part's elliptic cross-section (cm), both arms alike.

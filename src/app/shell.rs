@@ -316,9 +316,16 @@ impl WorkbenchApp {
                     .default_size(ui.available_width() * 0.45)
                     .show(ui, |ui| self.volume.view_ui(ui, doc, data, pose, None));
                 self.pose.images_ui(ui, doc, textures, &status);
-                if let Some(text) = command.apply(doc, data) {
+                let outcome = match command {
+                    pose::Command::Auto => Some(match self.pose.start_auto(doc, data, frame) {
+                        Ok(text) => (Level::Info, text),
+                        Err(text) => (Level::Warning, text),
+                    }),
+                    command => command.apply(doc, data).map(|text| (Level::Info, text)),
+                };
+                if let Some((level, text)) = outcome {
                     self.status.text = text;
-                    self.status.level = Level::Info;
+                    self.status.level = level;
                 }
             }
             Panel::Track => {

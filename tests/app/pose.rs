@@ -1,10 +1,15 @@
-//! The Pose panel: Refine raises the match ratio from a perturbed pose.
+//! The Pose panel: Refine raises the match ratio from a perturbed pose; Auto finds the pose
+//! of a frame from its volume alone, as one undoable edit.
 
 use egui::accesskit::Role;
 use egui_kittest::kittest::Queryable;
-use voxarm::app::{Panel, pose};
+use glam::DVec3;
+use voxarm::app::{Panel, WorkbenchApp, pose};
+use voxarm::engine::track::joints_of;
 
-use super::common::{doc, harness, project_copy, show_panel, wait_for_frame};
+use super::common::{
+    STUDIO_FRAMES, doc, harness, project_copy, show_panel, wait_for_frame, wait_until,
+};
 
 fn combined(h: &egui_kittest::Harness<'_, voxarm::app::WorkbenchApp>) -> f64 {
     let app = h.state();
@@ -61,4 +66,65 @@ fn refine_raises_the_match_ratio_from_a_perturbed_pose() {
     let result = pose::current_match(&d.project, app.frame_data.as_ref()).expect("match");
     assert!(!result.low_match, "{:?}", result.ratios);
     assert!(harness.query_by_label_contains("below threshold").is_none());
+}
+
+/// The target for the automatic pose: every shoulder, elbow and wrist within this of
+/// the truth (cm), as the engine's own test of it holds.
+const AUTO_TARGET_CM: f64 = 5.0;
+
+#[test]
+fn auto_finds_the_pose_of_another_frame_and_undo_restores_the_previous_one() {
+    let path = project_copy("project_auto_pose_test");
+    let mut harness = harness(&path);
+    show_panel(&mut harness, Panel::Pose);
+    // The last frame: the right arm has moved ~50 degrees from the first frame's pose, so
+    // the pose found cannot be the one the project starts with.
+    let frame = STUDIO_FRAMES - 1;
+    harness.state_mut().timeline.frame = frame;
+    harness.run();
+    wait_for_frame(&mut harness);
+    let before = doc(&harness)
+        .project
+        .initial_pose
+        .expect("the studio writes the true first pose");
+    assert_eq!(before.frame, 0);
+
+    harness.get_by_label("Auto").click();
+    // step, not run: the spinner repaints for as long as the job runs.
+    harness.step();
+    wait_until(&mut harness, "the automatic pose", |app: &WorkbenchApp| {
+        app.pose.auto_job.is_none()
+    });
+    let status = harness.state().status.text.clone();
+    let d = doc(&harness);
+    let found = d.project.initial_pose.expect("a pose");
+    assert_eq!(found.frame, frame, "status: {status}");
+    assert!(
+        status.contains(&format!("auto pose on frame {frame}")) && status.contains("confidence"),
+        "{status}"
+    );
+    let truth = d.truth.as_ref().expect("the studio writes its truth");
+    let t = truth
+        .frames
+        .iter()
+        .find(|t| t.index == frame)
+        .expect("the truth has every frame");
+    let joints = joints_of(&d.project.model, &found.placement, &found.params_deg);
+    let mut worst: f64 = 0.0;
+    for (s, side) in ["left", "right"].iter().enumerate() {
+        for (j, joint) in ["shoulder", "elbow", "wrist"].iter().enumerate() {
+            let want = DVec3::from(t.joints_cm[&format!("{side}_{joint}")]);
+            let error = DVec3::from(joints[s][j]).distance(want);
+            assert!(error <= AUTO_TARGET_CM, "{side} {joint}: {error:.2} cm");
+            worst = worst.max(error);
+        }
+    }
+    println!("{status}; worst joint {worst:.2} cm from the truth");
+    // The panel shows each arm's confidence of the pose now set.
+    harness.run();
+    assert!(harness.query_by_label("arm confidence").is_some());
+
+    harness.get_by_label("Undo").click();
+    harness.run();
+    assert_eq!(doc(&harness).project.initial_pose, Some(before));
 }
