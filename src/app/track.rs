@@ -3,7 +3,9 @@
 //! parameter (on, off, truth), the match ratio with the threshold and the low-match frames
 //! shaded, and with truth the elbow/wrist error of both runs. Frames with a camera left out
 //! (a fault: missing, unreadable or black image, empty or full silhouette) are shaded too,
-//! in another colour, and counted by kind under the runs. Clicking a plot moves the
+//! in another colour, and counted by kind under the runs. Frames where the tracker
+//! re-acquired a lost arm by the global search are marked by a vertical line in the arm's
+//! colour and counted beside the low-match frames. Clicking a plot moves the
 //! timeline to that frame. The Kalman toggle picks the primary run (drawn solid, the other
 //! as a ghost). Exports CSV / JSON / BVH of the primary run.
 
@@ -15,6 +17,7 @@ use glam::DVec3;
 
 use super::document::Document;
 use super::jobs::Job;
+use super::views::PART_COLOURS;
 use crate::engine::fault::FaultTally;
 use crate::engine::filter::{Coefficients, Order, PoseFilterConfig, SigmaV};
 use crate::engine::fit::FitConfig;
@@ -34,6 +37,11 @@ const TRUTH_COLOUR: Color32 = Color32::from_gray(200);
 const LOW_MATCH_FILL: Color32 = Color32::from_rgba_premultiplied(90, 20, 20, 60);
 /// Amber, apart from the low-match red: a fault is about the input, not the fit.
 const FAULT_FILL: Color32 = Color32::from_rgba_premultiplied(100, 75, 0, 60);
+/// Per arm (left, right), the colour of its re-acquisition marks: its upper arm's colour in
+/// the model outline.
+const ARM_COLOURS: [Color32; 2] = [PART_COLOURS[0], PART_COLOURS[2]];
+/// Per arm, the legend entry (and hover text) of its re-acquisition marks.
+const REACQUIRED_NAMES: [&str; 2] = ["re-acquired (left arm)", "re-acquired (right arm)"];
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum KalmanRuns {
@@ -136,10 +144,11 @@ impl TrackPanel {
                     .iter()
                     .map(|r| {
                         format!(
-                            "Kalman {}: {} frames, {} low-match",
+                            "Kalman {}: {} frames, {} low-match, {} re-acquired",
                             if r.kalman { "on" } else { "off" },
                             r.frames.len(),
-                            r.frames.iter().filter(|f| f.low_match).count()
+                            r.frames.iter().filter(|f| f.low_match).count(),
+                            r.reacquire_tally().frames
                         )
                     })
                     .collect::<Vec<_>>()
@@ -295,6 +304,7 @@ impl TrackPanel {
             })
             .unwrap_or_default();
         let faulted: Vec<usize> = runs.first().map(fault_frames).unwrap_or_default();
+        let reacquired = self.primary().map(reacquired_frames).unwrap_or_default();
         let mut plot = |ui: &mut egui::Ui,
                         id: &str,
                         y_label: &str,
@@ -315,6 +325,15 @@ impl TrackPanel {
                     }
                     for line in lines {
                         plot_ui.line(line);
+                    }
+                    for (side, frames) in reacquired.iter().enumerate() {
+                        for &f in frames {
+                            plot_ui.vline(
+                                VLine::new(REACQUIRED_NAMES[side], f as f64)
+                                    .color(ARM_COLOURS[side])
+                                    .style(egui_plot::LineStyle::dashed_dense()),
+                            );
+                        }
                     }
                     if let Some(t) = extra {
                         plot_ui.hline(HLine::new("threshold", t).color(Color32::LIGHT_RED));
@@ -386,6 +405,17 @@ impl TrackPanel {
     }
 }
 
+/// Per arm (left, right), the frames of a run where the arm was re-acquired.
+fn reacquired_frames(run: &TrackRun) -> [Vec<usize>; 2] {
+    [0, 1].map(|side| {
+        run.frames
+            .iter()
+            .filter(|f| f.reacquired[side])
+            .map(|f| f.index)
+            .collect()
+    })
+}
+
 /// Frames of a run with any fault, in order.
 fn fault_frames(run: &TrackRun) -> Vec<usize> {
     run.frames
@@ -449,8 +479,13 @@ fn joint_error_cm(
 
 fn run_summary(run: &TrackRun, doc: &Document) -> String {
     let low = run.frames.iter().skip(1).filter(|f| f.low_match).count();
+    let tally = run.reacquire_tally();
+    let reacquired = match tally.per_arm {
+        [0, 0] => "0 re-acquired".to_string(),
+        [l, r] => format!("{} re-acquired (left arm {l}, right arm {r})", tally.frames),
+    };
     let mut text = format!(
-        "Kalman {}: {} frames, {low} low-match, {:.1} ms/frame",
+        "Kalman {}: {} frames, {low} low-match, {reacquired}, {:.1} ms/frame",
         if run.kalman { "on" } else { "off" },
         run.frames.len(),
         run.ms_per_frame()

@@ -85,3 +85,27 @@ fn fault_frames_are_counted_under_the_runs() {
         "the summary counts the frames and each kind"
     );
 }
+
+#[test]
+fn reacquired_frames_are_counted_beside_the_low_match_frames() {
+    let mut harness = tracked();
+    assert!(
+        harness.query_by_label_contains("re-acquired (").is_none(),
+        "none are re-acquired on the clean studio"
+    );
+    // Re-acquisitions as the tracker records them: the left arm on two frames, the right
+    // arm on one of those.
+    if let Some(result) = harness.state_mut().track.result.as_mut() {
+        for run in &mut result.runs {
+            run.frames[4].reacquired = [true, false];
+            run.frames[7].reacquired = [true, true];
+        }
+    }
+    harness.run();
+    let label = "2 re-acquired (left arm 2, right arm 1)";
+    assert_eq!(
+        harness.query_all_by_label_contains(label).count(),
+        2,
+        "each run's summary counts the frames and each arm"
+    );
+}
