@@ -27,6 +27,7 @@ use super::voxel::VoxelSet;
 use crate::engine::body::TorsoMode;
 
 pub mod auto;
+pub mod chest;
 pub mod global;
 mod torso;
 

@@ -426,13 +426,31 @@ impl<'a> FrameScorer<'a> {
     /// survives: 0 on the hull's surface, about its distance from the surface in voxels
     /// (in the L1 metric) inside.
     pub fn depths(&self) -> Vec<u16> {
+        self.depths_up_to(u16::MAX)
+    }
+
+    /// [`Self::depths`], counted up to `max` erosions (deeper voxels get `max`).
+    pub fn depths_up_to(&self, max: u16) -> Vec<u16> {
         let mut depth = vec![0u16; self.occupied.len()];
-        let mut level: Vec<usize> = (0..self.occupied.len()).collect();
-        let mut set = self.hull.clone();
-        let mut d = 0u16;
-        while !level.is_empty() && d < u16::MAX {
+        if max == 0 {
+            return depth;
+        }
+        // The first two erosions are the scorer's own.
+        let mut level: Vec<usize> = (0..self.occupied.len())
+            .filter(|&i| self.eroded[0].contains(self.occupied[i] as usize))
+            .collect();
+        let mut set = self.eroded[0].clone();
+        let mut d = 1u16;
+        for &i in &level {
+            depth[i] = 1;
+        }
+        while !level.is_empty() && d < max {
             let members: Vec<u32> = level.iter().map(|&i| self.occupied[i]).collect();
-            let next_set = erode(&self.grid, &set, &members);
+            let next_set = if d == 1 {
+                self.eroded[1].clone()
+            } else {
+                erode(&self.grid, &set, &members)
+            };
             level.retain(|&i| next_set.contains(self.occupied[i] as usize));
             d += 1;
             for &i in &level {

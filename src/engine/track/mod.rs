@@ -243,11 +243,27 @@ impl Runner {
             vec![self.previous]
         };
         let start = fit::best_start(scorer, &candidates, &project.fit).unwrap_or(predicted);
+        let hold_torso = !torso_observable(project);
         let options = FitOptions {
             wide: [false; 2],
-            hold_torso: !torso_observable(project),
+            hold_torso,
         };
-        let result = fit::fit_with(scorer, &start, &project.fit, options);
+        let mut result = fit::fit_with(scorer, &start, &project.fit, options);
+        if !hold_torso && model.torso == TorsoMode::Tracked {
+            // The chest's shape tells the yaw, which the trunk model barely feels: where it
+            // disagrees with the start, the fit from there too, and the better pose wins.
+            let depths = scorer.depths_up_to(fit::chest::core_depth(scorer));
+            if let Some(axis) = fit::chest::chest_axis(scorer, &depths, &start.placement)
+                && (axis.yaw_deg - start.placement.yaw_deg).abs() > CHEST_YAW_MIN_DEG
+            {
+                let mut turned = start;
+                turned.placement.yaw_deg = axis.yaw_deg;
+                let other = fit::fit_with(scorer, &turned, &project.fit, options);
+                if other.score > result.score {
+                    result = other;
+                }
+            }
+        }
         let found = self.reacquire(scorer, &project.fit, result, max_low);
         self.fit_ms.push(t.elapsed().as_secs_f64() * 1e3);
         let t = Instant::now();
@@ -427,6 +443,10 @@ fn low_arms(fit: &FitResult, threshold: f64) -> [bool; 2] {
         fit.ratios[o..o + 2].iter().any(|&r| r < threshold)
     })
 }
+
+/// The chest's yaw is tried as a second start when it is this far from the first (deg): the
+/// first start's search already covers a few degrees about it.
+pub const CHEST_YAW_MIN_DEG: f64 = 4.0;
 
 /// An arm with a confidence under this is doubtful: less than half its samples explain the
 /// limb's voxels (one lying in its limb explains nearly all; one a radius off, about half).
