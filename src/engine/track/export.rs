@@ -8,7 +8,9 @@
 //! `Xrotation Zrotation Yrotation`, and `LeftForearm`/`RightForearm` at the elbows with
 //! `Xrotation` = -elbow; end sites at the wrists.
 //!
-//! A frame's faults (cameras left out of its carve) are the last CSV column, `faults`
+//! Per arm, the confidence and whether the arm was re-acquired on that frame
+//! (`left_confidence`, ..., `right_reacquired`; [`super`]). A frame's faults (cameras left out
+//! of its carve) are the last CSV column, `faults`
 //! ([`fault::list_cell`], empty on a clean frame), and `faults: [{"camera", "kind"}]` in
 //! JSON; BVH has no place for them.
 
@@ -50,6 +52,7 @@ pub fn csv(run: &TrackRun) -> String {
         let _ = write!(out, ",{p}_ratio");
     }
     out += ",combined_ratio,low_match,used_prediction";
+    out += ",left_confidence,right_confidence,left_reacquired,right_reacquired";
     for side in Side::BOTH {
         for j in JOINT_NAMES {
             for axis in ["x", "y", "z"] {
@@ -78,6 +81,14 @@ fn row(out: &mut String, f: &TrackFrame) {
         f.combined,
         u8::from(f.low_match),
         u8::from(f.used_prediction)
+    );
+    let _ = write!(
+        out,
+        ",{:.4},{:.4},{},{}",
+        f.confidence[0],
+        f.confidence[1],
+        u8::from(f.reacquired[0]),
+        u8::from(f.reacquired[1])
     );
     for side in f.joints_cm {
         for joint in side {
