@@ -44,7 +44,6 @@ impl Command {
     /// what Refine did, in words, for the status bar.
     pub fn apply(self, doc: &mut Document, data: Option<&FrameData>) -> Option<String> {
         match self {
-            Command::None => None,
             Command::SetPose(pose) => {
                 doc.edit("pose", |p| p.initial_pose = Some(pose));
                 None
@@ -57,7 +56,8 @@ impl Command {
                 None
             }
             Command::Refine => Some(refine(doc, data)),
-            Command::Auto => None,
+            // Auto is a job the panel owns: the App starts it (`PosePanel::start_auto`).
+            Command::None | Command::Auto => None,
         }
     }
 }

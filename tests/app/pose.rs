@@ -128,3 +128,28 @@ fn auto_finds_the_pose_of_another_frame_and_undo_restores_the_previous_one() {
     harness.run();
     assert_eq!(doc(&harness).project.initial_pose, Some(before));
 }
+
+#[test]
+fn auto_on_a_frame_without_a_hull_says_why_in_the_status_bar() {
+    let path = project_copy("project_auto_no_hull_test");
+    let mut harness = harness(&path);
+    show_panel(&mut harness, Panel::Pose);
+    wait_for_frame(&mut harness);
+    let before = doc(&harness).project.initial_pose;
+    // The frame as the worker reports one carved from too few cameras.
+    if let Some(data) = harness.state_mut().frame_data.as_mut() {
+        data.hull = Err("only 1 camera left".into());
+    }
+    // Lay the panel out without the ratios before clicking (the button moves up).
+    harness.run();
+    harness.get_by_label("Auto").click();
+    harness.run();
+    let app = harness.state();
+    assert!(app.pose.auto_job.is_none(), "no job starts without a hull");
+    assert!(
+        app.status.text.contains("has no hull: only 1 camera left"),
+        "{}",
+        app.status.text
+    );
+    assert_eq!(doc(&harness).project.initial_pose, before);
+}
