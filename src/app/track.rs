@@ -40,8 +40,12 @@ const FAULT_FILL: Color32 = Color32::from_rgba_premultiplied(100, 75, 0, 60);
 /// Per arm (left, right), the colour of its re-acquisition marks: its upper arm's colour in
 /// the model outline.
 const ARM_COLOURS: [Color32; 2] = [PART_COLOURS[0], PART_COLOURS[2]];
-/// Per arm, the legend entry (and hover text) of its re-acquisition marks.
-const REACQUIRED_NAMES: [&str; 2] = ["re-acquired (left arm)", "re-acquired (right arm)"];
+/// The legend entry of the re-acquisition marks: one for both arms (the colour tells which),
+/// so the small plots' legends grow by one line only.
+const REACQUIRED_NAME: &str = "re-acquired";
+/// Per arm, where its mark sits off the frame (frames): the two arms re-acquired on the
+/// same frame show as two lines side by side instead of one over the other.
+const REACQUIRED_OFFSET: [f64; 2] = [-0.1, 0.1];
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum KalmanRuns {
@@ -329,7 +333,7 @@ impl TrackPanel {
                     for (side, frames) in reacquired.iter().enumerate() {
                         for &f in frames {
                             plot_ui.vline(
-                                VLine::new(REACQUIRED_NAMES[side], f as f64)
+                                VLine::new(REACQUIRED_NAME, f as f64 + REACQUIRED_OFFSET[side])
                                     .color(ARM_COLOURS[side])
                                     .style(egui_plot::LineStyle::dashed_dense()),
                             );
