@@ -160,15 +160,20 @@ impl ArmSearch<'_, '_> {
             .part_poses(&self.base.placement, &self.full(arm));
         let [u, f] = arm_parts(self.side);
         let mut total = Counts::default();
-        for (part, on) in [(u, upper), (f, fore)] {
-            if on {
-                total.add(self.scorer.part_counts(
-                    part,
-                    &poses[part as usize],
-                    self.explained,
-                    coarse,
-                ));
-            }
+        if upper {
+            total.add(
+                self.scorer
+                    .part_counts(u, &poses[u as usize], self.explained, coarse),
+            );
+        }
+        if fore {
+            total.add(self.scorer.part_counts_beside(
+                f,
+                &poses[f as usize],
+                Some((u, &poses[u as usize])),
+                self.explained,
+                coarse,
+            ));
         }
         total
     }
@@ -364,7 +369,7 @@ pub fn fit_with(
 pub fn evaluate(scorer: &FrameScorer<'_>, pose: &BodyPose, config: &FitConfig) -> FitResult {
     let explained =
         (config.criterion == Criterion::TwoSided).then(|| scorer.torso_explained(&pose.placement));
-    let ratios = scorer.ratios(&pose.placement, &pose.params_deg, explained.as_ref());
+    let ratios = scorer.ratios(&pose.placement, &pose.params_deg);
     let (mut m, mut n) = (0.0, 0.0);
     for part in Part::ALL {
         let count = scorer.sample_count(part) as f64;

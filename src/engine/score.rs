@@ -1,9 +1,9 @@
 //! Scoring a body pose against one carved volume.
 //!
 //! Two criteria ([`Criterion`]):
-//! - `paper` (eq. 6): per part, the share of its volume that is carved (in a target voxel;
-//!   with the two-sided criterion also a carved voxel the torso accounts for, so the shoulder
-//!   end of an upper arm over a shirt is not taken for a miss). One-sided: any pose
+//! - `paper` (eq. 6): per part, the share of its volume that is carved (any carved voxel:
+//!   with the whole person carved, a sleeve is carved but not skin, and an upper arm in its
+//!   sleeve is no more occluded than a bare one). One-sided: any pose
 //!   inside the hull scores about 1, so an arm sunk in the trunk, or lying in the other arm,
 //!   scores as well as the true one. Always reported (the ratios, and the paper's low-match
 //!   threshold), and selectable for the search to reproduce the paper.
@@ -239,28 +239,43 @@ impl<'a> FrameScorer<'a> {
         explained: Option<&VoxelSet>,
         coarse: bool,
     ) -> Counts {
+        self.part_counts_beside(part, pose, None, explained, coarse)
+    }
+
+    /// [`Self::part_counts`] where samples inside `beside` (the other part of the same arm,
+    /// at its pose) earn nothing: a forearm folded back onto its upper arm must not claim the
+    /// upper arm's voxels a second time (arms do not interpenetrate).
+    pub fn part_counts_beside(
+        &self,
+        part: Part,
+        pose: &PartPose,
+        beside: Option<(Part, &PartPose)>,
+        explained: Option<&VoxelSet>,
+        coarse: bool,
+    ) -> Counts {
         let samples = self.arms[part as usize].get(coarse);
         let mut c = Counts {
             total: samples.len(),
             ..Counts::default()
         };
         for &local in samples {
-            let Some(v) = self.voxel(pose.origin_cm + pose.rotation * local) else {
+            let p = pose.origin_cm + pose.rotation * local;
+            let Some(v) = self.voxel(p) else {
                 continue;
             };
             c.inside += 1;
-            let known = explained.is_some_and(|e| e.contains(v));
             if !self.hull.contains(v) {
                 c.missed += 1;
-            } else if self.target.contains(v) {
+            } else {
+                // Carved: eq. 6 counts it (a sleeve is carved, not skin), the two-sided
+                // reward only when it is target nothing else explains.
                 c.matched += 1;
-                if !known {
+                if self.target.contains(v)
+                    && !explained.is_some_and(|e| e.contains(v))
+                    && !beside.is_some_and(|(b, bp)| self.model.part_contains(b, bp, p))
+                {
                     c.explained_new += 1;
                 }
-            } else if known {
-                // Carved and the torso's (the shoulder end of an upper arm in the shirt):
-                // eq. 6 counts it as carved, the two-sided reward does not.
-                c.matched += 1;
             }
         }
         if (c.inside as f64) < MIN_INSIDE_SHARE * c.total as f64 {
@@ -351,20 +366,11 @@ impl<'a> FrameScorer<'a> {
         }
     }
 
-    /// Eq. 6 per part, in [`Part::ALL`] order.
-    /// `explained`: the torso's voxels ([`Self::torso_explained`]), which then count as
-    /// carved even where the target is skin only; `None` is the paper's eq. 6 exactly.
-    pub fn ratios(
-        &self,
-        placement: &TorsoPlacement,
-        params_deg: &[f64; PARAM_COUNT],
-        explained: Option<&VoxelSet>,
-    ) -> [f64; 4] {
+    /// Eq. 6 per part, in [`Part::ALL`] order: the share of its samples (inside the grid)
+    /// that lie in a carved voxel.
+    pub fn ratios(&self, placement: &TorsoPlacement, params_deg: &[f64; PARAM_COUNT]) -> [f64; 4] {
         let poses = self.model.part_poses(placement, params_deg);
-        Part::ALL.map(|p| {
-            self.part_counts(p, &poses[p as usize], explained, false)
-                .ratio()
-        })
+        Part::ALL.map(|p| self.part_counts(p, &poses[p as usize], None, false).ratio())
     }
 
     /// The whole pose's two-sided score per sample (torso and both arms, each arm's reward
@@ -391,9 +397,15 @@ impl<'a> FrameScorer<'a> {
         let mut samples = n_body;
         for side in Side::BOTH {
             let mut c = Counts::default();
-            for part in arm_parts(side) {
-                c.add(self.part_counts(part, &poses[part as usize], Some(&explained), false));
-            }
+            let [upper, fore] = arm_parts(side);
+            c.add(self.part_counts(upper, &poses[upper as usize], Some(&explained), false));
+            c.add(self.part_counts_beside(
+                fore,
+                &poses[fore as usize],
+                Some((upper, &poses[upper as usize])),
+                Some(&explained),
+                false,
+            ));
             total += c.explained_new as f64 - w.miss * c.missed as f64;
             samples += c.total as f64;
             if side == Side::Left {

@@ -203,7 +203,7 @@ fn torso_hypotheses(
     let z_lo = grid.origin_cm[2] - model.body.head.z_cm[1];
     let z_hi = grid.max_cm().z;
     let heights: Vec<f64> = (0..)
-        .map(|i| z_lo + i as f64 * z_step)
+        .map(|i| z_lo + f64::from(i) * z_step)
         .take_while(|&z| z <= z_hi)
         .collect();
     let yaws: Vec<f64> = (0..(360.0 / YAW_STEP_DEG).round() as usize)

@@ -65,7 +65,17 @@ pub(super) fn refine_torso_with_arms(
         let mut samples = n_body;
         let poses = model.part_poses(p, &arms_for(p));
         for part in Part::ALL {
-            let c = scorer.part_counts(part, &poses[part as usize], Some(explained), true);
+            // A forearm earns nothing inside its own upper arm.
+            let beside = part
+                .is_forearm()
+                .then(|| (Part::ALL[part as usize - 1], &poses[part as usize - 1]));
+            let c = scorer.part_counts_beside(
+                part,
+                &poses[part as usize],
+                beside,
+                Some(explained),
+                true,
+            );
             total += c.explained_new as f64 - w.miss * c.missed as f64;
             samples += c.total as f64;
         }

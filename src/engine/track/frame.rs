@@ -177,12 +177,14 @@ pub fn pose_from_joints(model: &ArmModel, joints: &ArmJoints, previous: &BodyPos
     let y_axis = across.try_normalize().unwrap_or(DVec3::Y);
     let forward_lean = previous.placement.lean_forward_deg.to_radians();
     let flat_forward = y_axis.cross(DVec3::Z).try_normalize().unwrap_or(DVec3::X);
-    let up0 = flat_forward.cross(y_axis).normalize();
+    let up0 = flat_forward.cross(y_axis).try_normalize().unwrap_or(DVec3::Z);
     // Forward axis perpendicular to the shoulder line, tipped below the horizontal by the
     // forward lean (the Z-Y-X Euler pitch is exactly that angle).
     let b = (-forward_lean.sin() / up0.z.max(1e-6)).clamp(-1.0, 1.0);
-    let x_axis = (flat_forward * (1.0 - b * b).sqrt() + up0 * b).normalize();
-    let z_axis = x_axis.cross(y_axis).normalize();
+    let x_axis = (flat_forward * (1.0 - b * b).sqrt() + up0 * b)
+        .try_normalize()
+        .unwrap_or(flat_forward);
+    let z_axis = x_axis.cross(y_axis).try_normalize().unwrap_or(DVec3::Z);
     let rotation = DMat3::from_cols(x_axis, y_axis, z_axis);
     let mid_in_torso =
         0.5 * (model.skeleton.shoulder_in_torso(Side::Left) + model.skeleton.shoulder_in_torso(Side::Right));
