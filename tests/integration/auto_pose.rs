@@ -162,10 +162,11 @@ fn a_wrong_first_pose_is_recovered_within_a_few_frames() {
         "from frame 15 on: {lost_wrong} of {n} frames lost from the wrong start, {lost_true} from the true one; re-acquired {tally:?}"
     );
     assert!(tally.frames >= 1, "nothing was re-acquired");
-    // Everything the true start keeps, the wrong one keeps too, give or take two frames.
+    // The target: from frame 15 on at most 1 % of the frames lost (measured 1 of
+    // 135, the true start 0).
     assert!(
-        lost_wrong <= lost_true + 2,
-        "wrong start loses {lost_wrong}, true start {lost_true}"
+        lost_wrong as f64 <= 0.01 * n as f64,
+        "wrong start loses {lost_wrong} of {n}, true start {lost_true}"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
