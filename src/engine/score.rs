@@ -163,6 +163,8 @@ pub struct FrameScorer<'a> {
     target: &'a VoxelSet,
     /// Linear indices of the hull's voxels.
     occupied: Vec<u32>,
+    /// Their centres (world cm), in the same order.
+    centres: Vec<DVec3>,
     /// The hull eroded once and twice (6-neighbourhood).
     eroded: [VoxelSet; 2],
     arms: [Lattices; 4],
@@ -198,6 +200,10 @@ impl<'a> FrameScorer<'a> {
             .filter(|&v| once.contains(v as usize))
             .collect();
         let twice = erode(&grid, &once, &inner);
+        let centres = occupied
+            .iter()
+            .map(|&v| grid.center_of_index(v as usize))
+            .collect();
         Self {
             model,
             grid,
@@ -205,6 +211,7 @@ impl<'a> FrameScorer<'a> {
             hull,
             target,
             occupied,
+            centres,
             eroded: [once, twice],
             arms,
             body,
@@ -343,9 +350,16 @@ impl<'a> FrameScorer<'a> {
         let r_inv = placement.world_from_torso_rotation().transpose();
         let o = DVec3::from(placement.position_cm);
         let mut set = VoxelSet::new(self.hull.len());
-        for &v in &self.occupied {
-            let p = r_inv * (self.grid.center_of_index(v as usize) - o);
-            if self.model.body.contains(p, EXPLAINED_MARGIN_CM) {
+        // Below the trunk (the legs, most of a standing person's hull) nothing is the
+        // torso's: one dot product rejects it.
+        let up = placement.world_from_torso_rotation() * DVec3::Z;
+        let lowest = self.model.body.trunk.z_cm[0] - EXPLAINED_MARGIN_CM;
+        for (&v, &c) in self.occupied.iter().zip(&self.centres) {
+            let d = c - o;
+            if d.dot(up) < lowest {
+                continue;
+            }
+            if self.model.body.contains(r_inv * d, EXPLAINED_MARGIN_CM) {
                 set.insert(v as usize);
             }
         }
@@ -355,12 +369,21 @@ impl<'a> FrameScorer<'a> {
     /// Adds the hull voxels inside one arm's parts (at their poses) to `set`.
     pub fn add_arm_explained(&self, set: &mut VoxelSet, side: Side, poses: &[PartPose; 4]) {
         let parts = arm_parts(side);
-        for &v in &self.occupied {
-            let c = self.grid.center_of_index(v as usize);
-            if parts
-                .iter()
-                .any(|&p| self.model.part_contains(p, &poses[p as usize], c))
-            {
+        // Each part's bounding box first: most of the hull is far from an arm.
+        let boxes = parts.map(|p| {
+            let pose = &poses[p as usize];
+            let r = self.model.radii_cm(p)[0].max(self.model.radii_cm(p)[1]);
+            let a = pose.origin_cm;
+            let b = pose.origin_cm + pose.rotation * DVec3::new(0.0, 0.0, -self.model.length_cm(p));
+            (a.min(b) - DVec3::splat(r), a.max(b) + DVec3::splat(r))
+        });
+        for (&v, &c) in self.occupied.iter().zip(&self.centres) {
+            let hit = parts.iter().zip(&boxes).any(|(&p, (lo, hi))| {
+                c.cmpge(*lo).all()
+                    && c.cmple(*hi).all()
+                    && self.model.part_contains(p, &poses[p as usize], c)
+            });
+            if hit {
                 set.insert(v as usize);
             }
         }
