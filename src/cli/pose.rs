@@ -125,8 +125,17 @@ fn edited_pose(
                 file.display()
             )
         })?;
-        if !joints.joints_cm.iter().flatten().flatten().all(|v| v.is_finite()) {
-            anyhow::bail!("{} has a joint coordinate that is not finite", file.display());
+        if !joints
+            .joints_cm
+            .iter()
+            .flatten()
+            .flatten()
+            .all(|v| v.is_finite())
+        {
+            anyhow::bail!(
+                "{} has a joint coordinate that is not finite",
+                file.display()
+            );
         }
         let previous = BodyPose {
             placement: pose.placement,
@@ -239,7 +248,11 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     }
     // What the fit sees of the (new) pose on the frame, when the frame can be carved.
     let checked: Option<Result<PoseCheck, String>> = project.initial_pose.map(|pose| {
-        let frame_index = if edits || args.auto { pose.frame } else { check_frame };
+        let frame_index = if edits || args.auto {
+            pose.frame
+        } else {
+            check_frame
+        };
         let pipeline = pipeline
             .take()
             .unwrap_or_else(|| pipeline_of(&project, &args.project))?;

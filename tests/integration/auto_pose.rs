@@ -156,7 +156,10 @@ fn a_wrong_first_pose_is_recovered_within_a_few_frames() {
     params[3] = 90.0; // left_elbow_flexion
     params[5] = 60.0; // right_shoulder_abduction
     params[7] = 0.0; // right_elbow_flexion
-    wrong.initial_pose = Some(InitialPose { params_deg: params, ..initial });
+    wrong.initial_pose = Some(InitialPose {
+        params_deg: params,
+        ..initial
+    });
     let (lost_wrong, _, tally) = lost_after(&wrong, 15);
     println!(
         "from frame 15 on: {lost_wrong} of {n} frames lost from the wrong start, {lost_true} from the true one; re-acquired {tally:?}"
@@ -168,5 +171,100 @@ fn a_wrong_first_pose_is_recovered_within_a_few_frames() {
         lost_wrong as f64 <= 0.01 * n as f64,
         "wrong start loses {lost_wrong} of {n}, true start {lost_true}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Runs the binary with `--json`: exit code and the one JSON object it printed.
+fn voxarm(args: &[&str]) -> (Option<i32>, serde_json::Value) {
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_voxarm"))
+        .args(args)
+        .arg("--json")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8(output.stdout).unwrap();
+    let json = serde_json::from_str(stdout.trim())
+        .unwrap_or_else(|e| panic!("{e}: {stdout} {}", String::from_utf8_lossy(&output.stderr)));
+    (output.status.code(), json)
+}
+
+#[test]
+fn the_pose_command_checks_a_pose_sets_one_from_joints_and_finds_one() {
+    let dir = std::env::temp_dir().join(format!("voxarm-test-posecli-{}", std::process::id()));
+    let config = StudioConfig {
+        frames: 4,
+        ..StudioConfig::default()
+    };
+    render(&dir, &config);
+    let project = dir.join("project.json");
+    let p = project.to_str().unwrap();
+    let truth = Truth::load(&dir.join("truth.json")).unwrap();
+    // No change asked: what the fit sees of the stored (true) pose on frame 3.
+    let (code, out) = voxarm(&["pose", p, "--frame", "3"]);
+    assert_eq!(code, Some(0), "{out}");
+    assert_eq!(out["saved"], false);
+    assert_eq!(out["frame"], 3);
+    for key in [
+        "placement",
+        "params_deg",
+        "ratios",
+        "score",
+        "confidence",
+        "joints_cm",
+    ] {
+        assert!(!out[key].is_null(), "{key} missing: {out}");
+    }
+    // The true pose on frame 0 fits its hull: confident arms.
+    let (_, at0) = voxarm(&["pose", p]);
+    for c in at0["confidence"].as_array().unwrap() {
+        assert!(c.as_f64().unwrap() > 0.8, "{at0}");
+    }
+    // A pose from the truth's joints of frame 2: every joint within a centimetre (the
+    // studio's clavicles move the shoulders a little off the rigid model's).
+    let t = &truth.frames[2];
+    let joints: Vec<Vec<[f64; 3]>> = ["left", "right"]
+        .iter()
+        .map(|side| {
+            ["shoulder", "elbow", "wrist"]
+                .iter()
+                .map(|j| t.joints_cm[&format!("{side}_{j}")])
+                .collect()
+        })
+        .collect();
+    let file = dir.join("joints.json");
+    std::fs::write(
+        &file,
+        serde_json::json!({ "joints_cm": joints }).to_string(),
+    )
+    .unwrap();
+    let (code, out) = voxarm(&[
+        "pose",
+        p,
+        "--joints",
+        file.to_str().unwrap(),
+        "--frame",
+        "2",
+    ]);
+    assert_eq!(code, Some(0), "{out}");
+    assert_eq!(out["saved"], true);
+    for side in out["residual_cm"].as_array().unwrap() {
+        for r in side.as_array().unwrap() {
+            assert!(r.as_f64().unwrap() < 1.0, "{out}");
+        }
+    }
+    // A joints file of the wrong shape: a clear error, nothing saved.
+    std::fs::write(&file, r#"{"joints_cm": [[1, 2, 3]]}"#).unwrap();
+    let (code, out) = voxarm(&["pose", p, "--joints", file.to_str().unwrap()]);
+    assert_eq!(code, Some(1));
+    assert!(
+        out["error"].as_str().unwrap().contains("not a joints file"),
+        "{out}"
+    );
+    // The automatic pose on frame 1: prints the layout the issue asks for.
+    let (code, out) = voxarm(&["pose", p, "--auto", "--frame", "1"]);
+    assert_eq!(code, Some(0), "{out}");
+    assert_eq!(out["frame"], 1);
+    assert_eq!(out["initial_pose"]["frame"], 1);
+    assert_eq!(out["joints_cm"].as_array().unwrap().len(), 2);
+    assert!(out["hypotheses"].as_array().is_some_and(|h| !h.is_empty()));
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -130,7 +130,11 @@ pub fn auto_pose(
             let pose = arms_for(scorer, &search, placement);
             let first = fit_with(scorer, &pose, &search, options);
             let second = fit_with(scorer, &first.pose(), &search, options);
-            let fitted = if second.score > first.score { second } else { first };
+            let fitted = if second.score > first.score {
+                second
+            } else {
+                first
+            };
             Hypothesis {
                 placement: fitted.placement,
                 params_deg: fitted.params_deg,
@@ -324,7 +328,10 @@ mod tests {
         let empty = VoxelSet::new(grid.len());
         let scorer = FrameScorer::new(&model, grid, &empty, &empty);
         let err = auto_pose(&scorer, &FitConfig::default(), &options).unwrap_err();
-        assert!(matches!(err, AutoError::NoPerson { voxels: 0, .. }), "{err}");
+        assert!(
+            matches!(err, AutoError::NoPerson { voxels: 0, .. }),
+            "{err}"
+        );
         assert!(err.to_string().contains("no person in the hull"));
         // A flat slab as big as a body: carved, but nothing a torso fits in.
         let mut slab = VoxelSet::new(grid.len());

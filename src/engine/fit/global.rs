@@ -41,7 +41,9 @@ fn lattice(lo: f64, hi: f64, step: f64) -> Vec<f64> {
         return vec![lo];
     }
     let n = ((hi - lo) / step).ceil().max(1.0) as usize;
-    (0..=n).map(|i| lo + (hi - lo) * i as f64 / n as f64).collect()
+    (0..=n)
+        .map(|i| lo + (hi - lo) * i as f64 / n as f64)
+        .collect()
 }
 
 impl ArmSearch<'_, '_> {

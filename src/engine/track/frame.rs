@@ -22,9 +22,7 @@ use crate::engine::score::{Criterion, FrameScorer};
 pub enum FramePoseError {
     #[error(transparent)]
     Pipeline(#[from] PipelineError),
-    #[error(
-        "frame {frame} has no hull: {reason}; pick another frame or fix those cameras' images"
-    )]
+    #[error("frame {frame} has no hull: {reason}; pick another frame or fix those cameras' images")]
     NoHull { frame: usize, reason: String },
     #[error("frame {frame}: {source}")]
     Auto {
@@ -177,7 +175,10 @@ pub fn pose_from_joints(model: &ArmModel, joints: &ArmJoints, previous: &BodyPos
     let y_axis = across.try_normalize().unwrap_or(DVec3::Y);
     let forward_lean = previous.placement.lean_forward_deg.to_radians();
     let flat_forward = y_axis.cross(DVec3::Z).try_normalize().unwrap_or(DVec3::X);
-    let up0 = flat_forward.cross(y_axis).try_normalize().unwrap_or(DVec3::Z);
+    let up0 = flat_forward
+        .cross(y_axis)
+        .try_normalize()
+        .unwrap_or(DVec3::Z);
     // Forward axis perpendicular to the shoulder line, tipped below the horizontal by the
     // forward lean (the Z-Y-X Euler pitch is exactly that angle).
     let b = (-forward_lean.sin() / up0.z.max(1e-6)).clamp(-1.0, 1.0);
@@ -186,14 +187,12 @@ pub fn pose_from_joints(model: &ArmModel, joints: &ArmJoints, previous: &BodyPos
         .unwrap_or(flat_forward);
     let z_axis = x_axis.cross(y_axis).try_normalize().unwrap_or(DVec3::Z);
     let rotation = DMat3::from_cols(x_axis, y_axis, z_axis);
-    let mid_in_torso =
-        0.5 * (model.skeleton.shoulder_in_torso(Side::Left) + model.skeleton.shoulder_in_torso(Side::Right));
+    let mid_in_torso = 0.5
+        * (model.skeleton.shoulder_in_torso(Side::Left)
+            + model.skeleton.shoulder_in_torso(Side::Right));
     let waist = 0.5 * (ls + rs) - rotation * mid_in_torso;
-    let mut placement = TorsoPlacement::from_rotation(
-        waist.to_array(),
-        rotation,
-        previous.placement.yaw_deg,
-    );
+    let mut placement =
+        TorsoPlacement::from_rotation(waist.to_array(), rotation, previous.placement.yaw_deg);
     model.clamp_torso(&mut placement);
     let torso_from_world = placement.world_from_torso_rotation().transpose();
     let mut params = previous.params_deg;
