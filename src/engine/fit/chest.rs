@@ -27,9 +27,11 @@ const MIN_CORE_VOXELS: usize = 30;
 /// The chest's axes near a placement.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ChestAxis {
-    /// The torso yaw that lines the model's shoulder line up with the chest's long axis, the
-    /// turn nearest to the placement's yaw (deg).
-    pub yaw_deg: f64,
+    /// The placement turned about its own up axis until the model's shoulder line lies along
+    /// the chest's long axis (the smaller of the two turns that do).
+    pub placement: TorsoPlacement,
+    /// That turn (deg, within +-90).
+    pub turn_deg: f64,
     /// Long axis over short axis of the core's cross-section.
     pub elongation: f64,
     pub voxels: usize,
@@ -100,8 +102,16 @@ pub fn chest_axis(
     let mut turn = angle.to_degrees() - 90.0;
     // The long axis has no sign: the turn within a quarter turn of 0.
     turn -= 180.0 * (turn / 180.0).round();
+    // About the torso's own up axis: for a torso bent over, a turn of the world yaw would
+    // also tip it sideways.
+    let rotation = near.world_from_torso_rotation() * glam::DMat3::from_rotation_z(turn.to_radians());
+    let placement = TorsoPlacement {
+        shoulder_offset_cm: near.shoulder_offset_cm,
+        ..TorsoPlacement::from_rotation(near.position_cm, rotation, near.yaw_deg)
+    };
     Some(ChestAxis {
-        yaw_deg: near.yaw_deg + turn,
+        placement,
+        turn_deg: turn,
         elongation,
         voxels: n,
     })

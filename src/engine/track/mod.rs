@@ -254,10 +254,11 @@ impl Runner {
             // disagrees with the start, the fit from there too, and the better pose wins.
             let depths = scorer.depths_up_to(fit::chest::core_depth(scorer));
             if let Some(axis) = fit::chest::chest_axis(scorer, &depths, &start.placement)
-                && (axis.yaw_deg - start.placement.yaw_deg).abs() > CHEST_YAW_MIN_DEG
+                && axis.turn_deg.abs() > CHEST_YAW_MIN_DEG
             {
                 let mut turned = start;
-                turned.placement.yaw_deg = axis.yaw_deg;
+                turned.placement = axis.placement;
+                model.clamp_torso(&mut turned.placement);
                 let other = fit::fit_with(scorer, &turned, &project.fit, options);
                 if other.score > result.score {
                     result = other;
