@@ -104,7 +104,8 @@ pub fn chest_axis(
     turn -= 180.0 * (turn / 180.0).round();
     // About the torso's own up axis: for a torso bent over, a turn of the world yaw would
     // also tip it sideways.
-    let rotation = near.world_from_torso_rotation() * glam::DMat3::from_rotation_z(turn.to_radians());
+    let rotation =
+        near.world_from_torso_rotation() * glam::DMat3::from_rotation_z(turn.to_radians());
     let placement = TorsoPlacement {
         shoulder_offset_cm: near.shoulder_offset_cm,
         ..TorsoPlacement::from_rotation(near.position_cm, rotation, near.yaw_deg)
