@@ -131,18 +131,42 @@ pub fn search_arm(
     found
 }
 
-/// The fine two-sided score of one arm of `pose` against the target voxels `explained`
-/// leaves unexplained (per sample, in `[-miss_weight, 1]`): the arm's confidence.
-pub fn arm_score(
+/// One arm's fine two-sided scores (per sample, in `[-miss_weight, 1]`) against the target
+/// voxels `explained` leaves unexplained: each part's, the forearm's without its upper arm's
+/// volume, and the pooled one the search maximises.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ArmScores {
+    pub upper: f64,
+    pub fore: f64,
+    pub pooled: f64,
+}
+
+impl ArmScores {
+    /// The arm's confidence: its worse part (each part must lie in its own limb).
+    pub fn confidence(&self) -> f64 {
+        self.upper.min(self.fore)
+    }
+}
+
+/// [`ArmScores`] of one arm of `pose`.
+pub fn arm_scores(
     scorer: &FrameScorer<'_>,
     config: &FitConfig,
     side: Side,
     pose: &BodyPose,
     explained: Option<&VoxelSet>,
-) -> f64 {
+) -> ArmScores {
     let s = arm_search(scorer, config, side, *pose, explained);
-    let c = s.counts(&s.start, true, true, false);
-    c.two_sided(&config.weights)
+    let upper = s.counts(&s.start, true, false, false);
+    let fore = s.counts(&s.start, false, true, false);
+    let mut both = upper;
+    both.add(fore);
+    let w = &config.weights;
+    ArmScores {
+        upper: upper.two_sided(w),
+        fore: fore.two_sided(w),
+        pooled: both.two_sided(w),
+    }
 }
 
 #[cfg(test)]

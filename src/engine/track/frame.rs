@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::{joints_of, torso_observable};
 use crate::engine::carve::Hull;
 use crate::engine::fit::auto::{AutoError, AutoOptions, AutoPose, auto_pose};
-use crate::engine::fit::global::arm_score;
+use crate::engine::fit::global::{ArmScores, arm_scores};
 use crate::engine::fit::{self, FitConfig, FitResult};
 use crate::engine::model::ArmModel;
 use crate::engine::pipeline::{FramePipeline, PipelineError};
@@ -72,10 +72,19 @@ pub struct PoseCheck {
     pub joints_cm: [[[f64; 3]; 3]; 2],
 }
 
-/// Per arm, the fine two-sided score of the arm on the voxels the torso and the other arm
-/// leave unexplained (per sample, up to 1): near 1 for an arm lying in its limb, near 0 for
-/// one sunk in the trunk, below 0 for one in the air.
+/// Per arm, its confidence: the fine two-sided score of its worse part on the voxels the
+/// torso and the other arm leave unexplained (per sample, up to 1): near 1 for an arm lying in
+/// its limb, near 0 for a part sunk in the trunk, below 0 for one in the air.
 pub fn arm_confidence(scorer: &FrameScorer<'_>, config: &FitConfig, pose: &BodyPose) -> [f64; 2] {
+    arm_scores_of(scorer, config, pose).map(|s| s.confidence())
+}
+
+/// Per arm, its [`ArmScores`] on the voxels the torso and the other arm leave unexplained.
+pub fn arm_scores_of(
+    scorer: &FrameScorer<'_>,
+    config: &FitConfig,
+    pose: &BodyPose,
+) -> [ArmScores; 2] {
     let config = FitConfig {
         criterion: Criterion::TwoSided,
         ..*config
@@ -83,14 +92,9 @@ pub fn arm_confidence(scorer: &FrameScorer<'_>, config: &FitConfig, pose: &BodyP
     let torso = scorer.torso_explained(&pose.placement);
     let poses = scorer.model.part_poses(&pose.placement, &pose.params_deg);
     Side::BOTH.map(|side| {
-        let other = if side == Side::Left {
-            Side::Right
-        } else {
-            Side::Left
-        };
         let mut explained = torso.clone();
-        scorer.add_arm_explained(&mut explained, other, &poses);
-        arm_score(scorer, &config, side, pose, Some(&explained))
+        scorer.add_arm_explained(&mut explained, side.other(), &poses);
+        arm_scores(scorer, &config, side, pose, Some(&explained))
     })
 }
 

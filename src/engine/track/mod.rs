@@ -12,12 +12,13 @@
 //! prediction stands; a frame without a hull (too few usable cameras) lets every prediction
 //! stand. A prediction stands for at most `filter.max_predict_s`.
 //!
-//! **Lost and found**: per frame and arm a confidence ([`frame::arm_confidence`]: the arm's
-//! two-sided score on the voxels the torso and the other arm leave unexplained). An arm whose
+//! **Lost and found**: per frame and arm a confidence ([`frame::arm_confidence`]: the
+//! two-sided score of the arm's worse part on the voxels the torso and the other arm leave
+//! unexplained). An arm whose
 //! confidence stays under [`REACQUIRE_BELOW`] for [`REACQUIRE_AFTER_FRAMES`] frames, or
 //! whose prediction has stood for `filter.max_predict_s`, is searched for by the global arm
-//! search of the automatic pose ([`fit::global`]); when that finds a pose
-//! [`REACQUIRE_MARGIN`] more confident, the arm is *re-acquired* there (its filters restart
+//! search of the automatic pose ([`fit::global`]); when that finds a pose whose whole-arm
+//! score is [`REACQUIRE_MARGIN`] higher, the arm is *re-acquired* there (its filters restart
 //! there, `reacquired` in the exports). With the filter off the raw fit stands, and arms are
 //! re-acquired the same way. With both runs
 //! requested, both use the same carved volumes. A bad camera image or silhouette never stops
@@ -291,7 +292,7 @@ impl Runner {
         result: FitResult,
         max_low: usize,
     ) -> Found {
-        let confidence = frame::arm_confidence(scorer, config, &result.pose());
+        let scores = frame::arm_scores_of(scorer, config, &result.pose());
         let mut found = Found {
             result,
             searched: [false; 2],
@@ -304,7 +305,7 @@ impl Runner {
         };
         let mut pose = found.result.pose();
         for (i, side) in Side::BOTH.into_iter().enumerate() {
-            self.doubt_run[i] = if confidence[i] < REACQUIRE_BELOW {
+            self.doubt_run[i] = if scores[i].confidence() < REACQUIRE_BELOW {
                 self.doubt_run[i] + 1
             } else {
                 0
@@ -319,7 +320,7 @@ impl Runner {
             scorer.add_arm_explained(&mut explained, side.other(), &poses);
             let best = fit::global::search_arm(scorer, &search, side, &pose, Some(&explained));
             if let Some(best) = best.first()
-                && best.score > confidence[i] + REACQUIRE_MARGIN
+                && best.score > scores[i].pooled + REACQUIRE_MARGIN
             {
                 let o = side.offset();
                 pose.params_deg[o..o + 4].copy_from_slice(&best.arm_deg);
@@ -449,13 +450,14 @@ fn low_arms(fit: &FitResult, threshold: f64) -> [bool; 2] {
 /// first start's search already covers a few degrees about it.
 pub const CHEST_YAW_MIN_DEG: f64 = 4.0;
 
-/// An arm with a confidence under this is doubtful: less than half its samples explain the
-/// limb's voxels (one lying in its limb explains nearly all; one a radius off, about half).
+/// An arm with a confidence under this is doubtful: less than half of a part's samples
+/// explain its limb's voxels (a part lying in its limb explains nearly all; one a radius off,
+/// about half).
 pub const REACQUIRE_BELOW: f64 = 0.5;
 /// Doubtful frames in a row before the global search: one frame may be an arm passing
 /// through the trunk's margin; two at 30 fps is a fifteenth of a second.
 pub const REACQUIRE_AFTER_FRAMES: usize = 2;
-/// How much more confident the global search's pose must be to replace the tracked arm: a
+/// How much higher the global search's whole-arm score must be to replace the tracked arm: a
 /// tenth of the arm's samples, well above the noise of a silhouette's rim.
 pub const REACQUIRE_MARGIN: f64 = 0.1;
 
