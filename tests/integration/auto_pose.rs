@@ -2,17 +2,17 @@
 //! studio's truth (the default demo and the first frame of every clip of
 //! `../shared/data/mocap/BAR_CLIPS`), and tracking the demo from a wrong first pose.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
-use voxarm::engine::motion::RootMode;
 use voxarm::engine::pipeline::FramePipeline;
 use voxarm::engine::project::{InitialPose, Project};
-use voxarm::engine::studio::disturb::DisturbanceConfig;
 use voxarm::engine::studio::truth::Truth;
 use voxarm::engine::studio::{self, StudioConfig};
 use voxarm::engine::track::{self, frame, metrics};
 
+use super::calib_formats::voxarm;
+use super::identifiability::{clip_config, shared_data};
 use super::track::calibrate;
 
 /// The target: every shoulder, elbow and wrist within this of the truth (cm).
@@ -62,20 +62,6 @@ fn the_automatic_pose_finds_every_joint_of_the_demo() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-fn shared_data() -> Option<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
-    if dir.join("mocap/BAR_CLIPS").is_file() {
-        return Some(dir);
-    }
-    assert!(
-        std::env::var("REQUIRE_DATA_TESTS").as_deref() != Ok("1"),
-        "REQUIRE_DATA_TESTS=1 but {} is absent",
-        dir.display()
-    );
-    println!("SKIPPED: {} is absent", dir.display());
-    None
-}
-
 #[test]
 fn the_automatic_pose_finds_every_joint_of_each_real_motion_clip() {
     let Some(data) = shared_data() else { return };
@@ -88,19 +74,7 @@ fn the_automatic_pose_finds_every_joint_of_each_real_motion_clip() {
             std::process::id(),
             clip.replace('/', "_")
         ));
-        let config = StudioConfig {
-            frames: 2,
-            bvh: Some(mocap.join(clip)),
-            bvh_root: RootMode::Full,
-            disturbances: DisturbanceConfig {
-                occlusion: false,
-                dropped_frames: 0,
-                lighting_change: false,
-                noise_burst: false,
-            },
-            ..StudioConfig::default()
-        };
-        let project = render(&dir, &config);
+        let project = render(&dir, &clip_config(&mocap.join(clip), 2));
         let worst = auto_error_cm(&dir, project, 0);
         report.push((clip.to_string(), worst));
         let _ = std::fs::remove_dir_all(&dir);
@@ -172,19 +146,6 @@ fn a_wrong_first_pose_is_recovered_within_a_few_frames() {
         "wrong start loses {lost_wrong} of {n}, true start {lost_true}"
     );
     let _ = std::fs::remove_dir_all(&dir);
-}
-
-/// Runs the binary with `--json`: exit code and the one JSON object it printed.
-fn voxarm(args: &[&str]) -> (Option<i32>, serde_json::Value) {
-    let output = std::process::Command::new(env!("CARGO_BIN_EXE_voxarm"))
-        .args(args)
-        .arg("--json")
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8(output.stdout).unwrap();
-    let json = serde_json::from_str(stdout.trim())
-        .unwrap_or_else(|e| panic!("{e}: {stdout} {}", String::from_utf8_lossy(&output.stderr)));
-    (output.status.code(), json)
 }
 
 #[test]

@@ -33,7 +33,7 @@ fn camera(name: &str, cam: Option<&Camera>) -> ProjectCamera {
 }
 
 /// Runs the binary with `--json`: exit code and the one JSON object it printed.
-fn voxarm(args: &[&str]) -> (Option<i32>, serde_json::Value) {
+pub(crate) fn voxarm(args: &[&str]) -> (Option<i32>, serde_json::Value) {
     let output = Command::new(env!("CARGO_BIN_EXE_voxarm"))
         .args(args)
         .arg("--json")

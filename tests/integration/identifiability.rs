@@ -30,7 +30,9 @@ const WRIST_AWAY_CM: f64 = 10.0;
 /// Frames rendered per clip: 8 clips make more than the 300 frames asked for.
 const FRAMES_PER_CLIP: usize = 38;
 
-fn shared_data() -> Option<PathBuf> {
+/// `../shared/data`, or `None` (with a message) when it is absent; fails when
+/// `REQUIRE_DATA_TESTS=1`.
+pub(crate) fn shared_data() -> Option<PathBuf> {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
     if dir.join("mocap/BAR_CLIPS").is_file() {
         return Some(dir);
@@ -42,6 +44,22 @@ fn shared_data() -> Option<PathBuf> {
     );
     println!("SKIPPED: {} is absent", dir.display());
     None
+}
+
+/// The studio rendering a real-motion clip with the person followed, undisturbed.
+pub(crate) fn clip_config(bvh: &std::path::Path, frames: usize) -> StudioConfig {
+    StudioConfig {
+        frames,
+        bvh: Some(bvh.to_path_buf()),
+        bvh_root: RootMode::Full,
+        disturbances: DisturbanceConfig {
+            occlusion: false,
+            dropped_frames: 0,
+            lighting_change: false,
+            noise_burst: false,
+        },
+        ..StudioConfig::default()
+    }
 }
 
 fn wrists(placement: &TorsoPlacement, params: &[f64; PARAM_COUNT]) -> [DVec3; 2] {
@@ -95,18 +113,7 @@ fn the_true_pose_outscores_every_pose_with_a_wrist_ten_cm_away() {
             clip.replace('/', "_")
         ));
         let _ = std::fs::remove_dir_all(&dir);
-        let config = StudioConfig {
-            frames: FRAMES_PER_CLIP,
-            bvh: Some(mocap.join(clip)),
-            bvh_root: RootMode::Full,
-            disturbances: DisturbanceConfig {
-                occlusion: false,
-                dropped_frames: 0,
-                lighting_change: false,
-                noise_burst: false,
-            },
-            ..StudioConfig::default()
-        };
+        let config = clip_config(&mocap.join(clip), FRAMES_PER_CLIP);
         studio::generate(&config, &dir, &|_, _| {}, &AtomicBool::new(false)).unwrap();
         let path = dir.join("project.json");
         let project = calibrate(&path);
