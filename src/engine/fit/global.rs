@@ -8,7 +8,7 @@
 //! local search takes over) over flexion, abduction and the elbow, and 1.5 times that over the twist
 //! (which moves only the forearm, and only when the elbow is bent); a straight elbow has one
 //! twist. That is about 30 000 poses per arm on the coarse sample lattice, most of them skipped
-//! with their upper arm ([`PRUNE_UPPER_SCORE`]).
+//! with their upper arm (`PRUNE_UPPER_SCORE`).
 
 use glam::DVec3;
 

@@ -1,0 +1,327 @@
+//! The tracking loop's state for one run (filter on or off): the filters, the search's
+//! starting points, the per-arm counters of low and doubtful frames, and the re-acquisition
+//! of a lost arm (see the [parent module](super)).
+
+use std::time::Instant;
+
+use super::{TrackFrame, frame, joints_of, torso_observable};
+use crate::engine::body::TorsoMode;
+use crate::engine::fault::Fault;
+use crate::engine::filter::{FilterError, PoseFilter, PoseFilterConfig, TorsoFilter};
+use crate::engine::fit::{self, FitConfig, FitOptions, FitResult};
+use crate::engine::model::ArmModel;
+use crate::engine::pose::{BodyPose, PARAM_COUNT, Side};
+use crate::engine::project::{InitialPose, Project};
+use crate::engine::score::{Criterion, FrameScorer};
+
+/// The filters of a run with the filter on.
+pub(super) struct Filters {
+    arms: PoseFilter,
+    torso: TorsoFilter,
+}
+
+pub(super) struct Runner {
+    filters: Option<Filters>,
+    previous: BodyPose,
+    /// Per arm, the last fit that matched (a third place to search from after a gap).
+    last_good: BodyPose,
+    last_fit: BodyPose,
+    /// Per arm, consecutive frames without a usable measurement.
+    low_run: [usize; 2],
+    /// Per arm, consecutive frames with a confidence under [`REACQUIRE_BELOW`].
+    doubt_run: [usize; 2],
+    pub(super) frames: Vec<TrackFrame>,
+    pub(super) fit_ms: Vec<f64>,
+    pub(super) filter_ms: Vec<f64>,
+}
+
+/// What the tracker saw in one frame, shared by the runs.
+pub(super) struct FrameInput<'a> {
+    pub(super) index: usize,
+    pub(super) scorer: Option<FrameScorer<'a>>,
+    pub(super) faults: Vec<Fault>,
+}
+
+impl Runner {
+    pub(super) fn new(
+        kalman: bool,
+        initial: &InitialPose,
+        config: &PoseFilterConfig,
+        voxel_cm: f64,
+    ) -> Result<Self, FilterError> {
+        let pose = BodyPose {
+            placement: initial.placement,
+            params_deg: initial.params_deg,
+        };
+        let filters = if kalman {
+            let mut arms = PoseFilter::new(config)?;
+            let mut torso = TorsoFilter::torso(config, voxel_cm)?;
+            // The initial frame is the first measurement.
+            arms.step(Some(initial.params_deg));
+            torso.step(Some(initial.placement.params()));
+            Some(Filters { arms, torso })
+        } else {
+            None
+        };
+        Ok(Self {
+            filters,
+            previous: pose,
+            last_good: pose,
+            last_fit: pose,
+            low_run: [0; 2],
+            doubt_run: [0; 2],
+            frames: Vec::new(),
+            fit_ms: Vec::new(),
+            filter_ms: Vec::new(),
+        })
+    }
+
+    fn prediction(&mut self) -> BodyPose {
+        match &mut self.filters {
+            Some(f) => BodyPose {
+                placement: self.previous.placement.with_params(&f.torso.predict()),
+                params_deg: f.arms.predict(),
+            },
+            None => self.previous,
+        }
+    }
+
+    /// Fits one frame and records it.
+    pub(super) fn track_frame(
+        &mut self,
+        input: &FrameInput<'_>,
+        project: &Project,
+        max_low: usize,
+    ) {
+        let model = &project.model;
+        let t = Instant::now();
+        let predicted = self.prediction();
+        let Some(scorer) = &input.scorer else {
+            // No hull: every prediction (or, filter off, the previous pose) stands.
+            let pose = self.close_without_measurement(predicted);
+            self.filter_ms.push(t.elapsed().as_secs_f64() * 1e3);
+            self.push(input, pose, predicted, None, model);
+            return;
+        };
+        let candidates = if self.filters.is_some() {
+            vec![predicted, self.previous, self.last_good, self.last_fit]
+        } else {
+            vec![self.previous]
+        };
+        let start = fit::best_start(scorer, &candidates, &project.fit).unwrap_or(predicted);
+        let hold_torso = !torso_observable(project);
+        let options = FitOptions {
+            wide: [false; 2],
+            hold_torso,
+        };
+        let mut result = fit::fit_with(scorer, &start, &project.fit, options);
+        if !hold_torso && model.torso == TorsoMode::Tracked {
+            // The chest's shape tells the yaw, which the trunk model barely feels: where it
+            // disagrees with the start, the fit from there too, and the better pose wins.
+            let depths = scorer.depths_up_to(fit::chest::core_depth(scorer));
+            if let Some(axis) = fit::chest::chest_axis(scorer, &depths, &start.placement)
+                && axis.turn_deg.abs() > CHEST_YAW_MIN_DEG
+            {
+                let mut turned = start;
+                turned.placement = axis.placement;
+                model.clamp_torso(&mut turned.placement);
+                let other = fit::fit_with(scorer, &turned, &project.fit, options);
+                if other.score > result.score {
+                    result = other;
+                }
+            }
+        }
+        let found = self.reacquire(scorer, &project.fit, result, max_low);
+        self.fit_ms.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        let pose = self.close_with_fit(&found.result, found.taken, project);
+        self.filter_ms.push(t.elapsed().as_secs_f64() * 1e3);
+        self.push(input, pose, start, Some(&found), model);
+        if let Some(frame) = self.frames.last_mut() {
+            frame.confidence = frame::arm_confidence(
+                scorer,
+                &project.fit,
+                &BodyPose {
+                    placement: frame.placement,
+                    params_deg: frame.params_deg,
+                },
+            );
+        }
+    }
+
+    /// The global search for each arm that is due (module docs), on the frame's fit.
+    fn reacquire(
+        &mut self,
+        scorer: &FrameScorer<'_>,
+        config: &FitConfig,
+        result: FitResult,
+        max_low: usize,
+    ) -> Found {
+        let scores = frame::arm_scores_of(scorer, config, &result.pose());
+        let mut found = Found {
+            result,
+            searched: [false; 2],
+            taken: [false; 2],
+        };
+        let low = low_arms(&found.result, config.threshold);
+        let search = FitConfig {
+            criterion: Criterion::TwoSided,
+            ..*config
+        };
+        let mut pose = found.result.pose();
+        for (i, side) in Side::BOTH.into_iter().enumerate() {
+            self.doubt_run[i] = if scores[i].confidence() < REACQUIRE_BELOW {
+                self.doubt_run[i] + 1
+            } else {
+                0
+            };
+            let stood = self.low_run[i] + usize::from(low[i]) >= max_low;
+            if self.doubt_run[i] < REACQUIRE_AFTER_FRAMES && !stood {
+                continue;
+            }
+            found.searched[i] = true;
+            let mut explained = scorer.torso_explained(&pose.placement);
+            let poses = scorer.model.part_poses(&pose.placement, &pose.params_deg);
+            scorer.add_arm_explained(&mut explained, side.other(), &poses);
+            let best = fit::global::search_arm(scorer, &search, side, &pose, Some(&explained));
+            if let Some(best) = best.first()
+                && best.score > scores[i].pooled + REACQUIRE_MARGIN
+            {
+                let o = side.offset();
+                pose.params_deg[o..o + 4].copy_from_slice(&best.arm_deg);
+                found.taken[i] = true;
+                self.doubt_run[i] = 0;
+            }
+        }
+        if found.taken.iter().any(|&t| t) {
+            found.result = fit::evaluate(scorer, &pose, config);
+        }
+        found
+    }
+
+    fn close_without_measurement(&mut self, predicted: BodyPose) -> BodyPose {
+        self.low_run = self.low_run.map(|n| n + 1);
+        match &mut self.filters {
+            Some(f) => {
+                let arms = f.arms.step(None).estimate;
+                let torso = f.torso.step(None).estimate;
+                BodyPose {
+                    placement: predicted.placement.with_params(&torso),
+                    params_deg: arms,
+                }
+            }
+            None => self.previous,
+        }
+    }
+
+    /// Feeds the fit to the filters (arms with a low-match part skipped; a re-acquired arm
+    /// restarts its filters there) and returns the output pose.
+    fn close_with_fit(&mut self, fit: &FitResult, wide: [bool; 2], project: &Project) -> BodyPose {
+        let low = low_arms(fit, project.fit.threshold);
+        self.last_fit = fit.pose();
+        for (i, side) in Side::BOTH.into_iter().enumerate() {
+            let o = side.offset();
+            if low[i] {
+                self.low_run[i] += 1;
+            } else {
+                self.low_run[i] = 0;
+                self.last_good.params_deg[o..o + 4].copy_from_slice(&fit.params_deg[o..o + 4]);
+                self.last_good.placement = fit.placement;
+            }
+        }
+        let Some(f) = &mut self.filters else {
+            return fit.pose();
+        };
+        let mut measurement = fit.params_deg;
+        for (i, side) in Side::BOTH.into_iter().enumerate() {
+            let o = side.offset();
+            if low[i] {
+                measurement[o..o + 4].fill(f64::NAN);
+            } else if wide[i] {
+                for (k, &value) in fit.params_deg[o..o + 4].iter().enumerate() {
+                    f.arms.restart(o + k, value);
+                }
+                measurement[o..o + 4].fill(f64::NAN);
+            }
+        }
+        let mut arms = f.arms.step(Some(measurement)).estimate;
+        for (i, side) in Side::BOTH.into_iter().enumerate() {
+            if wide[i] && !low[i] {
+                let o = side.offset();
+                arms[o..o + 4].copy_from_slice(&fit.params_deg[o..o + 4]);
+            }
+        }
+        let torso_measured =
+            (project.model.torso == TorsoMode::Tracked).then(|| fit.placement.params());
+        let torso = f.torso.step(torso_measured).estimate;
+        BodyPose {
+            placement: fit.placement.with_params(&torso),
+            params_deg: arms,
+        }
+    }
+
+    pub(super) fn push(
+        &mut self,
+        input: &FrameInput<'_>,
+        pose: BodyPose,
+        start: BodyPose,
+        found: Option<&Found>,
+        model: &ArmModel,
+    ) {
+        let fit = found.map(|f| &f.result);
+        let mut pose = pose;
+        model.clamp(&mut pose.params_deg);
+        model.clamp_torso(&mut pose.placement);
+        self.previous = pose;
+        let skipped = self.low_run.iter().any(|&n| n > 0) && self.filters.is_some();
+        self.frames.push(TrackFrame {
+            index: input.index,
+            placement: pose.placement,
+            params_deg: pose.params_deg,
+            measured_deg: fit.map_or([f64::NAN; PARAM_COUNT], |f| f.params_deg),
+            measured_placement: fit.map_or(pose.placement, |f| f.placement),
+            start_deg: start.params_deg,
+            ratios: fit.map_or([0.0; 4], |f| f.ratios),
+            combined: fit.map_or(0.0, |f| f.combined),
+            score: fit.map_or(f64::NAN, |f| f.score),
+            low_match: fit.is_none_or(|f| f.low_match),
+            used_prediction: fit.is_none() || skipped,
+            global_search: found.map_or([false; 2], |f| f.searched),
+            reacquired: found.map_or([false; 2], |f| f.taken),
+            confidence: [f64::NAN; 2],
+            joints_cm: joints_of(model, &pose.placement, &pose.params_deg),
+            faults: input.faults.clone(),
+        });
+    }
+}
+
+/// A frame's fit after the global searches.
+pub(super) struct Found {
+    pub(super) result: FitResult,
+    /// Per arm: searched globally; re-acquired (the search's pose taken).
+    pub(super) searched: [bool; 2],
+    pub(super) taken: [bool; 2],
+}
+
+/// Per arm, whether a part is under the low-match threshold (eq. 6).
+fn low_arms(fit: &FitResult, threshold: f64) -> [bool; 2] {
+    Side::BOTH.map(|side| {
+        let o = side.offset() / 2;
+        fit.ratios[o..o + 2].iter().any(|&r| r < threshold)
+    })
+}
+
+/// The chest's yaw is tried as a second start when it is this far from the first (deg): the
+/// first start's search already covers a few degrees about it.
+pub const CHEST_YAW_MIN_DEG: f64 = 4.0;
+
+/// An arm with a confidence under this is doubtful: less than half of a part's samples
+/// explain its limb's voxels (a part lying in its limb explains nearly all; one a radius off,
+/// about half).
+pub const REACQUIRE_BELOW: f64 = 0.5;
+/// Doubtful frames in a row before the global search: one frame may be an arm passing
+/// through the trunk's margin; two at 30 fps is a fifteenth of a second.
+pub const REACQUIRE_AFTER_FRAMES: usize = 2;
+/// How much higher the global search's whole-arm score must be to replace the tracked arm: a
+/// tenth of the arm's samples, well above the noise of a silhouette's rim.
+pub const REACQUIRE_MARGIN: f64 = 0.1;
