@@ -9,8 +9,9 @@
 //!   score; then the forearm's twist and elbow by the forearm's; then all 4 together by the
 //!   arm's pooled score (a local polish). Each search is coarse-to-fine over quantised
 //!   angles (steps halve down to `step_deg`, the paper's quantisation error) within the joint
-//!   limits. A *wide* search (an arm the prediction carried too long) starts at
-//!   `wide_step_deg` and reaches `wide_reach` steps each way.
+//!   limits. A *wide* search ([`FitOptions::wide`]) starts at `wide_step_deg` and reaches
+//!   `wide_reach` steps each way: a middle ground between the local search and the global
+//!   one ([`global`], which the tracker uses to re-acquire a lost arm).
 //! - the two arms are fitted in parallel against the voxels the torso leaves unexplained;
 //!   with the two-sided criterion each is then polished again with the other arm's voxels
 //!   explained too, so two arms never claim the same voxels.
@@ -77,9 +78,10 @@ impl Default for FitConfig {
     /// carved all through (ratio ~1 minus silhouette noise at the rim); one radius off, half
     /// of it leaves the limb. Torso from 4 cm down to 0.5 cm (half a voxel), 3 rounds a
     /// level (position and lean trade against each other). A wide search steps 20 deg, 4
-    /// steps each way: +-80 deg, the swing of a fast arm over the default 0.3 s of
-    /// prediction, at the spacing where the coarse levels still see an arm (20 deg moves
-    /// the elbow 10 cm, about two arm radii).
+    /// steps each way: +-80 deg, the swing of a fast arm over 0.3 s, at the spacing where
+    /// the coarse levels still see an arm (20 deg moves the elbow 10 cm, about two arm
+    /// radii). The global search's lattice steps 15 deg ([`global`]) and refines its 4 best
+    /// distinct poses.
     fn default() -> Self {
         Self {
             step_deg: 1.0,
@@ -126,7 +128,8 @@ impl FitResult {
 /// What to search in one frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct FitOptions {
-    /// Per arm (left, right): search wide instead of near the start.
+    /// Per arm (left, right): search wide instead of near the start (the tracker does not:
+    /// it re-acquires a lost arm by the global search).
     pub wide: [bool; 2],
     /// Keep the torso at the start's placement even when the model tracks it.
     pub hold_torso: bool,
