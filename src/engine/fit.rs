@@ -341,13 +341,7 @@ pub fn fit_with(
     if let Some(torso) = &torso_explained {
         // Each arm again, with the other arm's voxels explained too.
         for side in Side::BOTH {
-            let other = match side {
-                Side::Left => Side::Right,
-                Side::Right => Side::Left,
-            };
-            let mut explained = torso.clone();
-            let poses = model.part_poses(&base.placement, &params);
-            scorer.add_arm_explained(&mut explained, other, &poses);
+            let explained = scorer.explained_for_arm(torso, side, &base.placement, &params);
             let current = BodyPose {
                 placement: base.placement,
                 params_deg: params,

@@ -366,6 +366,21 @@ impl<'a> FrameScorer<'a> {
         set
     }
 
+    /// What the `side` arm of a pose must not claim: `torso` (the torso's voxels,
+    /// [`Self::torso_explained`]) and the other arm's voxels.
+    pub fn explained_for_arm(
+        &self,
+        torso: &VoxelSet,
+        side: Side,
+        placement: &TorsoPlacement,
+        params_deg: &[f64; PARAM_COUNT],
+    ) -> VoxelSet {
+        let mut set = torso.clone();
+        let poses = self.model.part_poses(placement, params_deg);
+        self.add_arm_explained(&mut set, side.other(), &poses);
+        set
+    }
+
     /// Adds the hull voxels inside one arm's parts (at their poses) to `set`.
     pub fn add_arm_explained(&self, set: &mut VoxelSet, side: Side, poses: &[PartPose; 4]) {
         let parts = arm_parts(side);

@@ -293,14 +293,7 @@ fn arms_for(scorer: &FrameScorer<'_>, config: &FitConfig, placement: &TorsoPlace
     };
     place(&mut pose, Side::Left, &torso);
     for side in [Side::Right, Side::Left] {
-        let other = if side == Side::Left {
-            Side::Right
-        } else {
-            Side::Left
-        };
-        let mut explained = torso.clone();
-        let poses = model.part_poses(&pose.placement, &pose.params_deg);
-        scorer.add_arm_explained(&mut explained, other, &poses);
+        let explained = scorer.explained_for_arm(&torso, side, &pose.placement, &pose.params_deg);
         place(&mut pose, side, &explained);
     }
     pose

@@ -90,10 +90,8 @@ pub fn arm_scores_of(
         ..*config
     };
     let torso = scorer.torso_explained(&pose.placement);
-    let poses = scorer.model.part_poses(&pose.placement, &pose.params_deg);
     Side::BOTH.map(|side| {
-        let mut explained = torso.clone();
-        scorer.add_arm_explained(&mut explained, side.other(), &poses);
+        let explained = scorer.explained_for_arm(&torso, side, &pose.placement, &pose.params_deg);
         arm_scores(scorer, &config, side, pose, Some(&explained))
     })
 }

@@ -37,7 +37,6 @@ use super::model::ArmModel;
 use super::pipeline::{FramePipeline, PipelineError};
 use super::pose::{BodyPose, PARAM_COUNT, Side, TorsoPlacement, arm_in_world};
 use super::project::{InitialPose, Project};
-use super::score::FrameScorer;
 use super::silhouette::SilhouetteMode;
 
 pub mod export;
@@ -203,37 +202,37 @@ pub fn track(
         let t = Instant::now();
         let (hull, faults) = frame_hull(pipeline, index)?;
         pipeline_ms.push(t.elapsed().as_secs_f64() * 1e3);
-        let scorer = hull.as_ref().map(|h| {
-            FrameScorer::new(model, h.grid, &h.set, h.skin.as_ref().unwrap_or(&h.set))
-                .with_weights(project.fit.weights)
-        });
+        let scorer = hull.as_ref().map(|h| frame::scorer_for(project, h));
         let input = FrameInput {
             index,
             scorer,
             faults,
         };
-        for runner in &mut runners {
-            if index == initial.frame {
-                let pose = BodyPose {
-                    placement: initial.placement,
-                    params_deg: initial.params_deg,
-                };
-                let first = input.scorer.as_ref().map(|s| Found {
-                    result: fit::evaluate(s, &pose, &project.fit),
-                    searched: [false; 2],
-                    taken: [false; 2],
-                });
+        if index == initial.frame {
+            // The initial pose is every run's output, whatever its match: scored once.
+            let pose = BodyPose {
+                placement: initial.placement,
+                params_deg: initial.params_deg,
+            };
+            let first = input.scorer.as_ref().map(|s| Found {
+                result: fit::evaluate(s, &pose, &project.fit),
+                searched: [false; 2],
+                taken: [false; 2],
+                confidence: Some(frame::arm_confidence(s, &project.fit, &pose)),
+            });
+            for runner in &mut runners {
                 runner.push(&input, pose, pose, first.as_ref(), model);
-                // The initial pose is the output, whatever its match.
                 if let Some(f) = runner.frames.last_mut() {
                     f.used_prediction = false;
-                    if let Some(s) = &input.scorer {
-                        f.confidence = frame::arm_confidence(s, &project.fit, &pose);
+                    if let Some(c) = first.as_ref().and_then(|found| found.confidence) {
+                        f.confidence = c;
                     }
                 }
-                continue;
             }
-            runner.track_frame(&input, project, max_low);
+        } else {
+            for runner in &mut runners {
+                runner.track_frame(&input, project, max_low);
+            }
         }
         progress(index - initial.frame + 1, total);
     }

@@ -138,14 +138,15 @@ impl Runner {
         self.filter_ms.push(t.elapsed().as_secs_f64() * 1e3);
         self.push(input, pose, start, Some(&found), model);
         if let Some(frame) = self.frames.last_mut() {
-            frame.confidence = frame::arm_confidence(
-                scorer,
-                &project.fit,
-                &BodyPose {
-                    placement: frame.placement,
-                    params_deg: frame.params_deg,
-                },
-            );
+            let output = BodyPose {
+                placement: frame.placement,
+                params_deg: frame.params_deg,
+            };
+            // The fit's own confidence when the output is the fit (filter off, or no change).
+            frame.confidence = match found.confidence {
+                Some(c) if output == found.result.pose() => c,
+                _ => frame::arm_confidence(scorer, &project.fit, &output),
+            };
         }
     }
 
@@ -162,6 +163,7 @@ impl Runner {
             result,
             searched: [false; 2],
             taken: [false; 2],
+            confidence: Some(scores.map(|s| s.confidence())),
         };
         let low = low_arms(&found.result, config.threshold);
         let search = FitConfig {
@@ -169,6 +171,7 @@ impl Runner {
             ..*config
         };
         let mut pose = found.result.pose();
+        let torso = scorer.torso_explained(&pose.placement);
         for (i, side) in Side::BOTH.into_iter().enumerate() {
             self.doubt_run[i] = if scores[i].confidence() < REACQUIRE_BELOW {
                 self.doubt_run[i] + 1
@@ -180,9 +183,8 @@ impl Runner {
                 continue;
             }
             found.searched[i] = true;
-            let mut explained = scorer.torso_explained(&pose.placement);
-            let poses = scorer.model.part_poses(&pose.placement, &pose.params_deg);
-            scorer.add_arm_explained(&mut explained, side.other(), &poses);
+            let explained =
+                scorer.explained_for_arm(&torso, side, &pose.placement, &pose.params_deg);
             let best = fit::global::search_arm(scorer, &search, side, &pose, Some(&explained));
             if let Some(best) = best.first()
                 && best.score > scores[i].pooled + REACQUIRE_MARGIN
@@ -195,6 +197,7 @@ impl Runner {
         }
         if found.taken.iter().any(|&t| t) {
             found.result = fit::evaluate(scorer, &pose, config);
+            found.confidence = None;
         }
         found
     }
@@ -301,6 +304,8 @@ pub(super) struct Found {
     /// Per arm: searched globally; re-acquired (the search's pose taken).
     pub(super) searched: [bool; 2],
     pub(super) taken: [bool; 2],
+    /// Per arm, the confidence of `result` when it is known.
+    pub(super) confidence: Option<[f64; 2]>,
 }
 
 /// Per arm, whether a part is under the low-match threshold (eq. 6).
