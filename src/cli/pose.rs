@@ -27,6 +27,7 @@ use anyhow::Context;
 use serde_json::json;
 
 use super::Outcome;
+use crate::engine::carve::Hull;
 use crate::engine::fsutil;
 use crate::engine::model::ArmModel;
 use crate::engine::pipeline::FramePipeline;
@@ -161,11 +162,6 @@ fn edited_pose(
     Ok((pose, residual))
 }
 
-/// The frame's pipeline when the project is calibrated (else why not).
-fn pipeline_of(project: &Project, path: &std::path::Path) -> Result<FramePipeline, String> {
-    FramePipeline::new(project.clone(), path).map_err(|e| e.to_string())
-}
-
 pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     let mut project = Project::load(&args.project)?;
     if let Some(file) = &args.model {
@@ -187,7 +183,8 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
             project.frame_count
         );
     }
-    let mut pipeline = None;
+    // The frame --auto carved, kept for the check below.
+    let mut carved: Option<(usize, Hull)> = None;
     let mut hypotheses = None;
     if args.auto {
         let p = FramePipeline::new(project.clone(), &args.project)
@@ -205,7 +202,7 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         project.model.check_pose(&pose.params_deg)?;
         project.initial_pose = Some(pose);
         hypotheses = Some(auto.hypotheses);
-        pipeline = Some(Ok(p));
+        carved = Some((check_frame, hull));
     }
     let mut residual = None;
     if edits && !args.auto {
@@ -253,10 +250,14 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         } else {
             check_frame
         };
-        let pipeline = pipeline
-            .take()
-            .unwrap_or_else(|| pipeline_of(&project, &args.project))?;
-        let hull = frame::frame_hull(&pipeline, frame_index).map_err(|e| e.to_string())?;
+        let hull = match carved.take() {
+            Some((f, hull)) if f == frame_index => hull,
+            _ => {
+                let pipeline = FramePipeline::new(project.clone(), &args.project)
+                    .map_err(|e| e.to_string())?;
+                frame::frame_hull(&pipeline, frame_index).map_err(|e| e.to_string())?
+            }
+        };
         let scorer = frame::scorer_for(&project, &hull);
         let body = BodyPose {
             placement: pose.placement,
