@@ -98,10 +98,7 @@ fn evaluate(
     f: impl FnOnce(&FrameScorer<'_>, &Project) -> FitResult,
 ) -> Option<FitResult> {
     let hull = data?.hull.as_ref().ok()?;
-    let target = hull.skin.as_ref().unwrap_or(&hull.set);
-    let scorer = FrameScorer::new(&project.model, hull.grid, &hull.set, target)
-        .with_weights(project.fit.weights);
-    Some(f(&scorer, project))
+    Some(f(&frame_pose::scorer_for(project, hull), project))
 }
 
 /// The match of the project's initial pose against the frame's volume.
