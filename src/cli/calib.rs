@@ -1,5 +1,5 @@
 //! `voxarm calib import|export`: exchange calibrations with OpenCV, Anipose / Pose2Sim,
-//! Middlebury and plain-matrix tools (formats and conventions in
+//! Middlebury, Qualisys (import) and plain-matrix tools (formats and conventions in
 //! [`crate::engine::io::calib_format`]).
 //!
 //! - `voxarm calib import PROJECT --format F FILE_OR_DIR [--unit m|cm|mm] [--lossy]`: sets the
@@ -95,6 +95,8 @@ pub enum FormatArg {
     Middlebury,
     /// One NAME.txt 3x4 projection matrix per camera.
     Pmatrix,
+    /// Qualisys QTM calibration (.qca.txt XML, import only).
+    Qualisys,
 }
 
 impl FormatArg {
@@ -105,6 +107,7 @@ impl FormatArg {
             FormatArg::Anipose => CalibFormat::Anipose,
             FormatArg::Middlebury => CalibFormat::Middlebury,
             FormatArg::Pmatrix => CalibFormat::Pmatrix,
+            FormatArg::Qualisys => CalibFormat::Qualisys,
         }
     }
 }

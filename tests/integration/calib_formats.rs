@@ -215,3 +215,75 @@ fn calib_import_of_the_samples_and_its_failures() {
         "{json}"
     );
 }
+
+/// The real rig's Qualisys calibration (`../shared/data/real`): every camera imports, its
+/// centre is the file's `x, y, z` (mm -> cm), the two cameras whose footage decodes 8 px
+/// narrower import with a warning, and the lab origin (on the force plate) and a point 1 m
+/// above it project into every image with the vertical pointing up in it.
+#[test]
+fn calib_import_of_the_real_qualisys_rig() {
+    let Some(data) = crate::identifiability::shared_data() else {
+        return;
+    };
+    let file = data.join("real/pose2sim_multiperson/calibration/Calib.qca.txt");
+    let dir = scratch("qualisys");
+    let mut cams: Vec<ProjectCamera> = ["cam01", "cam02", "cam03", "cam04"]
+        .iter()
+        .map(|n| {
+            let mut c = camera(n, None);
+            c.image_size_px = [1088, 1920];
+            c
+        })
+        .collect();
+    cams[0].image_size_px = [1080, 1920];
+    let path = dir.join("project.json");
+    Project::new("real", cams).save(&path).unwrap();
+    let (code, out) = voxarm(&[
+        "calib",
+        "import",
+        s(&path),
+        "--format",
+        "qualisys",
+        s(&file),
+    ]);
+    assert_eq!(code, Some(0), "{out}");
+    let warnings = out["warnings"].to_string();
+    assert!(
+        warnings.contains("cam01") && warnings.contains("1080x1920"),
+        "{warnings}"
+    );
+    let project = Project::load(&path).unwrap();
+    // From the file: cam01 x, y, z in mm.
+    let expected_cam01 = DVec3::new(146.02323709212087, -190.91590482454608, 189.65058524092062);
+    let cam01 = project.cameras[0].camera().unwrap();
+    assert!(cam01.center_in_world().distance(expected_cam01) < 1e-6);
+    for pc in &project.cameras {
+        let cam = pc.camera().unwrap();
+        let floor = cam.project(DVec3::ZERO).unwrap();
+        let up = cam.project(DVec3::new(0.0, 0.0, 100.0)).unwrap();
+        assert!(
+            cam.in_image(floor) && cam.in_image(up),
+            "{}: {floor} {up}",
+            pc.name
+        );
+        assert!(
+            up.y < floor.y - 100.0,
+            "{}: the lab's Z must point up in the image",
+            pc.name
+        );
+    }
+    let (code, out) = voxarm(&[
+        "calib",
+        "export",
+        s(&path),
+        "--format",
+        "qualisys",
+        "--out",
+        s(&dir),
+    ]);
+    assert_eq!(code, Some(1));
+    assert!(
+        out["error"].as_str().unwrap().contains("does not write"),
+        "{out}"
+    );
+}

@@ -9,6 +9,7 @@
 //! | `anipose` | Anipose / Pose2Sim TOML ([`super::anipose`]) | mm (Pose2Sim: m) | first pixel centre | as above |
 //! | `middlebury` | `*_par.txt` ([`super::middlebury`]), a file or its folder | m | corner, numbers as given | none |
 //! | `pmatrix` | a folder of `NAME.txt` 3x4 matrices, or one file ([`super::pmatrix`]) | cm | corner, numbers as given | none |
+//! | `qualisys` | QTM `*.qca.txt` XML ([`super::qualisys`]) | mm | first pixel centre | k1 k2 k3 p1 p2 |
 //!
 //! Conventions: voxarm's world is in cm, a file's in [`CalibOptions::unit`]. OpenCV-family
 //! principal points move by half a pixel each way ([`super::foreign::PixelOrigin`]), so round
@@ -53,15 +54,17 @@ pub enum CalibFormat {
     Anipose,
     Middlebury,
     Pmatrix,
+    Qualisys,
 }
 
 impl CalibFormat {
-    pub const ALL: [CalibFormat; 5] = [
+    pub const ALL: [CalibFormat; 6] = [
         CalibFormat::OpencvYaml,
         CalibFormat::OpencvJson,
         CalibFormat::Anipose,
         CalibFormat::Middlebury,
         CalibFormat::Pmatrix,
+        CalibFormat::Qualisys,
     ];
 
     /// The name on the command line.
@@ -72,6 +75,7 @@ impl CalibFormat {
             CalibFormat::Anipose => "anipose",
             CalibFormat::Middlebury => "middlebury",
             CalibFormat::Pmatrix => "pmatrix",
+            CalibFormat::Qualisys => "qualisys",
         }
     }
 
@@ -83,9 +87,10 @@ impl CalibFormat {
     /// (OpenCV and Anipose boards are mostly measured in mm; Middlebury is defined in m).
     pub fn default_unit(self) -> WorldUnit {
         match self {
-            CalibFormat::OpencvYaml | CalibFormat::OpencvJson | CalibFormat::Anipose => {
-                WorldUnit::Millimetre
-            }
+            CalibFormat::OpencvYaml
+            | CalibFormat::OpencvJson
+            | CalibFormat::Anipose
+            | CalibFormat::Qualisys => WorldUnit::Millimetre,
             CalibFormat::Middlebury => WorldUnit::Metre,
             CalibFormat::Pmatrix => WorldUnit::Centimetre,
         }
@@ -93,9 +98,10 @@ impl CalibFormat {
 
     pub fn pixel_origin(self) -> PixelOrigin {
         match self {
-            CalibFormat::OpencvYaml | CalibFormat::OpencvJson | CalibFormat::Anipose => {
-                PixelOrigin::FirstPixelCentre
-            }
+            CalibFormat::OpencvYaml
+            | CalibFormat::OpencvJson
+            | CalibFormat::Anipose
+            | CalibFormat::Qualisys => PixelOrigin::FirstPixelCentre,
             CalibFormat::Middlebury | CalibFormat::Pmatrix => PixelOrigin::Corner,
         }
     }
@@ -189,13 +195,20 @@ pub fn import_into(
         if let Some(file_px) = cam.image_size_px
             && file_px != pc.image_size_px
         {
-            return Err(ImportError::ImageSizeMismatch {
-                path: cam.source.clone(),
-                at: cam.at,
-                camera: cam.name.clone(),
-                file_px,
-                project_px: pc.image_size_px,
-            });
+            if is_codec_crop(file_px, pc.image_size_px) {
+                report.warnings.push(format!(
+                    "camera '{}' is {}x{} px in the file but {}x{} px in the footage; taken as the same sensor with the right or bottom edge cut (video codecs pad and crop to 16 px blocks), pixel (0, 0) at the same place",
+                    cam.name, file_px[0], file_px[1], pc.image_size_px[0], pc.image_size_px[1]
+                ));
+            } else {
+                return Err(ImportError::ImageSizeMismatch {
+                    path: cam.source.clone(),
+                    at: cam.at,
+                    camera: cam.name.clone(),
+                    file_px,
+                    project_px: pc.image_size_px,
+                });
+            }
         }
         check_unmodelled(cam, pc.image_size_px, options.lossy, &mut report.warnings)?;
         let distortion = cam.distortion();
@@ -249,6 +262,19 @@ pub fn import_into(
         }
     }
     Ok(report)
+}
+
+/// Largest difference per side between a file's image size and the footage's that is taken
+/// as the same image with an edge cut: video encoders work in 16 x 16 blocks and pad the
+/// picture to a multiple of 16 (1080 -> 1088), which decoders may or may not crop again.
+pub const CODEC_CROP_PX: u32 = 16;
+
+/// Same top-left pixel, sides differing by less than [`CODEC_CROP_PX`].
+fn is_codec_crop(file_px: [u32; 2], footage_px: [u32; 2]) -> bool {
+    file_px
+        .iter()
+        .zip(footage_px)
+        .all(|(&a, b)| a.abs_diff(b) < CODEC_CROP_PX)
 }
 
 /// A warning when the cameras' spread suggests the wrong unit (see [`PLAUSIBLE_SPREAD_CM`]).
@@ -322,11 +348,15 @@ fn read(path: &Path, format: CalibFormat, unit: WorldUnit) -> Result<Vec<Incomin
             .collect()
     };
     match format {
-        CalibFormat::OpencvYaml | CalibFormat::OpencvJson | CalibFormat::Anipose => {
+        CalibFormat::OpencvYaml
+        | CalibFormat::OpencvJson
+        | CalibFormat::Anipose
+        | CalibFormat::Qualisys => {
             let text = fsutil::read_to_string(path)?;
             let cams = match format {
                 CalibFormat::OpencvYaml => super::opencv::parse_yaml(&text, path)?,
                 CalibFormat::OpencvJson => super::opencv::parse_json(&text, path)?,
+                CalibFormat::Qualisys => super::qualisys::parse(&text, path)?,
                 _ => super::anipose::parse(&text, path)?,
             };
             Ok(from_foreign(cams, path))

@@ -39,6 +39,7 @@ pub mod middlebury;
 pub mod opencv;
 pub mod pmatrix;
 pub mod points;
+pub mod qualisys;
 
 /// Errors of the importers. Line numbers are 1-based.
 #[derive(Debug, thiserror::Error)]

@@ -40,6 +40,10 @@ pub enum ExportError {
         "{path} is a file; pmatrix writes one NAME.txt per camera into a folder: name a folder"
     )]
     NotAFolder { path: PathBuf },
+    #[error(
+        "voxarm reads {format} calibrations but does not write them; export to opencv-yaml, anipose or pmatrix instead"
+    )]
+    ImportOnly { format: &'static str },
     #[error("cannot create the folder {path}: {io}; check the path and its permissions")]
     CreateDir { path: PathBuf, io: std::io::Error },
 }
@@ -96,6 +100,11 @@ pub fn export(
     };
     let unit = options.unit;
     let files: Vec<(PathBuf, String)> = match format {
+        CalibFormat::Qualisys => {
+            return Err(ExportError::ImportOnly {
+                format: format.name(),
+            });
+        }
         CalibFormat::OpencvYaml | CalibFormat::OpencvJson | CalibFormat::Anipose => {
             let mut out = Vec::with_capacity(cameras.len());
             for (_, cam) in &cameras {
