@@ -7,6 +7,7 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 
+pub mod background;
 pub mod bench;
 pub mod calib;
 pub mod calibrate;
@@ -43,6 +44,8 @@ pub enum Command {
     Calibrate(calibrate::Args),
     /// Silhouettes and visual hull of one frame (coverage, blame, PLY export).
     Carve(carve::Args),
+    /// Estimate each camera's background from the sequence (no shot of the empty scene).
+    Background(background::Args),
     /// Time each stage over many frames (medians).
     Bench(bench::Args),
     /// Track the sequence: carve, fit, AR Kalman filter (on, off or both), against truth.
@@ -81,6 +84,7 @@ pub fn run(command: Command) -> i32 {
         Command::Calibrate(args) => report(args.json, calibrate::run(&args)),
         Command::Studio(args) => report(args.json, studio::run(&args)),
         Command::Carve(args) => report(args.json, carve::run(&args)),
+        Command::Background(args) => report(args.json, background::run(&args)),
         Command::Bench(args) => report(args.json, bench::run(&args)),
         Command::Track(args) => report(args.json, track::run(&args)),
         Command::Import(args) => report(args.json, import::run(&args)),

@@ -29,10 +29,12 @@ use super::mask::Mask;
 use super::voxel::{Grid, GridError, VoxelSet};
 
 mod blame;
+mod person;
 mod reproject;
 mod tables;
 
 pub use blame::Blame;
+pub use person::{PERSON_GAP_CM, PersonPick};
 
 pub use tables::BLOCK;
 use tables::{BlockRect, Tables};
@@ -73,6 +75,10 @@ pub struct CarveConfig {
     pub min_skin_views: usize,
     /// Cameras that must see a voxel (its centre inside their image) for it to be kept.
     pub min_views: usize,
+    /// Fit and track only the hull's connected part the tracked body is in ([`Hull::person`]):
+    /// another person, shadows and edge phantoms stay out of the fit. Applies when the hull
+    /// holds the whole person (a skin-only hull's arms are apart from each other).
+    pub person_only: bool,
 }
 
 impl Default for CarveConfig {
@@ -86,6 +92,7 @@ impl Default for CarveConfig {
             max_rejections: 0,
             min_skin_views: 2,
             min_views: 2,
+            person_only: true,
         }
     }
 }

@@ -15,6 +15,8 @@ use super::mask::Mask;
 use super::project::{CameraImages, Project, ProjectCamera, ProjectError};
 use super::silhouette::{SilhouetteCutter, SilhouetteError, median_background};
 
+pub mod auto_grid;
+pub mod clean_plate;
 mod tolerant;
 
 pub use tolerant::{

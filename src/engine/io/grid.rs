@@ -24,6 +24,29 @@ const SEARCH_HALF_SIDE_FOV: f64 = 2.0;
 /// The grid seen by at least half the cameras, or `None` when they share no view (parallel
 /// optical axes, or no point seen by half of them).
 pub fn suggested_grid(cameras: &[Camera]) -> Option<Grid> {
+    let (lo, hi) = seen_box(cameras, cameras.len().div_ceil(2))?;
+    let voxel_cm = (hi - lo).max_element() / GRID_VOXELS_LONG_SIDE as f64;
+    // The epsilon keeps float noise from adding a voxel to the longest side.
+    let dims = ((hi - lo) / voxel_cm - DVec3::splat(1e-9))
+        .ceil()
+        .to_array()
+        .map(|v| (v as usize).max(1));
+    Some(Grid {
+        origin_cm: lo.to_array(),
+        voxel_cm,
+        dims,
+    })
+}
+
+/// The box (min, max corner) of the region every camera sees (in front, inside the image),
+/// one lattice step larger on every side; `None` when there is none.
+pub fn common_view_box(cameras: &[Camera]) -> Option<(DVec3, DVec3)> {
+    seen_box(cameras, cameras.len())
+}
+
+/// The box of the lattice points around the cameras' meeting point that at least `need`
+/// cameras see, grown by a lattice step.
+fn seen_box(cameras: &[Camera], need: usize) -> Option<(DVec3, DVec3)> {
     let centre = nearest_to_axes(cameras)?;
     let mut distances: Vec<f64> = cameras
         .iter()
@@ -44,7 +67,6 @@ pub fn suggested_grid(cameras: &[Camera]) -> Option<Grid> {
         return None;
     }
     let step = 2.0 * half_side / SEARCH_SAMPLES as f64;
-    let need = cameras.len().div_ceil(2);
     let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
     for k in 0..SEARCH_SAMPLES {
         for j in 0..SEARCH_SAMPLES {
@@ -65,18 +87,7 @@ pub fn suggested_grid(cameras: &[Camera]) -> Option<Grid> {
     if !lo.is_finite() {
         return None;
     }
-    let (lo, hi) = (lo - DVec3::splat(step), hi + DVec3::splat(step));
-    let voxel_cm = (hi - lo).max_element() / GRID_VOXELS_LONG_SIDE as f64;
-    // The epsilon keeps float noise from adding a voxel to the longest side.
-    let dims = ((hi - lo) / voxel_cm - DVec3::splat(1e-9))
-        .ceil()
-        .to_array()
-        .map(|v| (v as usize).max(1));
-    Some(Grid {
-        origin_cm: lo.to_array(),
-        voxel_cm,
-        dims,
-    })
+    Some((lo - DVec3::splat(step), hi + DVec3::splat(step)))
 }
 
 /// The point with the least summed squared distance to the cameras' optical axes.

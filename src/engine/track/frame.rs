@@ -32,7 +32,8 @@ pub enum FramePoseError {
     },
 }
 
-/// A frame's hull (the cameras that could be used), or why there is none.
+/// A frame's hull (the cameras that could be used), or why there is none; only its largest
+/// connected part when the project fits the person alone ([`person_hull`]).
 pub fn frame_hull(pipeline: &FramePipeline, frame: usize) -> Result<Hull, FramePoseError> {
     let outcome = pipeline.process_tolerant(frame)?;
     let reason = outcome
@@ -41,7 +42,21 @@ pub fn frame_hull(pipeline: &FramePipeline, frame: usize) -> Result<Hull, FrameP
         .map(ToString::to_string)
         .collect::<Vec<_>>()
         .join("; ");
-    outcome.hull.ok_or(FramePoseError::NoHull { frame, reason })
+    let hull = outcome
+        .hull
+        .ok_or(FramePoseError::NoHull { frame, reason })?;
+    Ok(person_hull(&pipeline.project, hull, None))
+}
+
+/// The hull the fit sees: with `carve.person_only` and a hull of the whole person, only the
+/// connected part nearest `seed_cm` (the tracked torso), or the largest without a seed
+/// ([`Hull::person`]); the hull unchanged otherwise.
+pub fn person_hull(project: &Project, hull: Hull, seed_cm: Option<DVec3>) -> Hull {
+    if project.carve.person_only && torso_observable(project) {
+        hull.person(seed_cm).0
+    } else {
+        hull
+    }
 }
 
 /// The scorer of a hull with the project's weights.

@@ -24,6 +24,7 @@
 //! requested, both use the same carved volumes. A bad camera image or silhouette never stops
 //! the run: the camera is left out of that frame and the fault recorded.
 
+use glam::DVec3;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
@@ -201,6 +202,12 @@ pub fn track(
         }
         let t = Instant::now();
         let (hull, faults) = frame_hull(pipeline, index)?;
+        // The person is where the first run's torso was last (at the start: the initial pose).
+        let seed = runners
+            .first()
+            .and_then(|r| r.frames.last())
+            .map_or(initial.placement.position_cm, |f| f.placement.position_cm);
+        let hull = hull.map(|h| frame::person_hull(project, h, Some(DVec3::from_array(seed))));
         pipeline_ms.push(t.elapsed().as_secs_f64() * 1e3);
         let scorer = hull.as_ref().map(|h| frame::scorer_for(project, h));
         let input = FrameInput {

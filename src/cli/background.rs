@@ -1,0 +1,167 @@
+//! `voxarm background PROJECT`: estimates each camera's background (the empty scene) from the
+//! sequence itself, for footage without a shot of the empty room
+//! ([`crate::engine::pipeline::clean_plate`]), writes it as `backgrounds/CAMERA.png` beside
+//! the project file and makes it the camera's background image (project saved atomically).
+//!
+//! Prints per camera the share of pixels never seen free of the person (their colour is a
+//! guess) and the fewest free frames of the others. `--json`: `{"project", "frames",
+//! "skipped_frames", "cameras": [{"name", "file", "never_free_px", "never_free_share",
+//! "min_free_frames"}]}`.
+
+use std::io::Cursor;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use serde_json::json;
+
+use super::Outcome;
+use crate::engine::fsutil;
+use crate::engine::pipeline::FramePipeline;
+use crate::engine::pipeline::clean_plate::{
+    CLEAN_PLATE_FRAMES, CLEAN_PLATE_ITERATIONS, CLEAN_PLATE_MARGIN_PX, CleanPlateOptions,
+};
+use crate::engine::project::Project;
+
+/// The folder, beside the project file, the backgrounds are written to.
+pub const BACKGROUND_DIR: &str = "backgrounds";
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The project file (calibrated: the estimate carves the person to exclude it).
+    pub project: PathBuf,
+    /// Frames sampled over the sequence.
+    #[arg(long, default_value_t = CLEAN_PLATE_FRAMES)]
+    pub frames: usize,
+    /// Rounds of carve, exclude the person, re-estimate.
+    #[arg(long, default_value_t = CLEAN_PLATE_ITERATIONS)]
+    pub iterations: usize,
+    /// Pixels added around the person's projected region.
+    #[arg(long, default_value_t = CLEAN_PLATE_MARGIN_PX)]
+    pub margin: usize,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(args: &Args) -> anyhow::Result<Outcome> {
+    if args.frames < 3 {
+        anyhow::bail!(
+            "--frames {} is too few for a median; give 3 or more (default {CLEAN_PLATE_FRAMES})",
+            args.frames
+        );
+    }
+    let mut project = Project::load(&args.project)?;
+    let pipeline = FramePipeline::new(project.clone(), &args.project)?;
+    let options = CleanPlateOptions {
+        frames: args.frames,
+        iterations: args.iterations,
+        margin_px: args.margin,
+    };
+    let quiet = args.json;
+    let plates = pipeline.clean_plate(&options, |round, rounds| {
+        if !quiet {
+            eprintln!(
+                "round {} of {rounds}: carving the sampled frames",
+                round + 1
+            );
+        }
+    })?;
+    let dir = project_dir(&args.project).join(BACKGROUND_DIR);
+    std::fs::create_dir_all(&dir).with_context(|| {
+        format!(
+            "creating {}; check that the project folder is writable",
+            dir.display()
+        )
+    })?;
+    let mut rows = Vec::new();
+    let mut text = format!(
+        "estimated from {} frames ({} rounds)\n",
+        plates.frames.len(),
+        args.iterations
+    );
+    for plate in &plates.cameras {
+        let file = dir.join(format!("{}.png", safe_name(&plate.camera)));
+        let mut png = Vec::new();
+        plate
+            .image
+            .write_to(&mut Cursor::new(&mut png), image::ImageFormat::Png)
+            .with_context(|| format!("encoding the background of camera '{}'", plate.camera))?;
+        fsutil::write_atomic(&file, &png)?;
+        let never_file = dir.join(format!("{}.never_free.png", safe_name(&plate.camera)));
+        let m = &plate.never_free;
+        let gray = image::GrayImage::from_fn(m.width() as u32, m.height() as u32, |x, y| {
+            image::Luma([if m.get(x as usize, y as usize) {
+                255
+            } else {
+                0
+            }])
+        });
+        let mut png = Vec::new();
+        gray.write_to(&mut Cursor::new(&mut png), image::ImageFormat::Png)
+            .with_context(|| {
+                format!("encoding the never-free mask of camera '{}'", plate.camera)
+            })?;
+        fsutil::write_atomic(&never_file, &png)?;
+        let stored = PathBuf::from(BACKGROUND_DIR).join(file.file_name().unwrap_or_default());
+        if let Some(cam) = project.cameras.iter_mut().find(|c| c.name == plate.camera) {
+            cam.images.background = Some(stored.clone());
+        }
+        text += &format!(
+            "  {:<12} {}: {:.2}% of the pixels never seen free, the others free in >= {} frames\n",
+            plate.camera,
+            stored.display(),
+            plate.never_free_share * 100.0,
+            plate.min_free_frames
+        );
+        rows.push(json!({
+            "name": plate.camera,
+            "file": stored,
+            "never_free_px": plate.never_free_px,
+            "never_free_share": plate.never_free_share,
+            "min_free_frames": plate.min_free_frames,
+        }));
+    }
+    if !plates.skipped_frames.is_empty() {
+        text += &format!(
+            "frames left out (nothing could be carved): {:?}\n",
+            plates.skipped_frames
+        );
+    }
+    project
+        .save(&args.project)
+        .with_context(|| format!("saving the project to {}", args.project.display()))?;
+    text += &format!(
+        "saved {}: every camera's background is its estimated plate\n",
+        args.project.display()
+    );
+    Ok(Outcome {
+        json: json!({
+            "project": args.project,
+            "frames": plates.frames,
+            "skipped_frames": plates.skipped_frames,
+            "cameras": rows,
+        }),
+        text,
+        exit_code: 0,
+    })
+}
+
+fn project_dir(project: &Path) -> PathBuf {
+    match project.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// A camera name as a file name: path separators and odd characters become '_'.
+fn safe_name(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_alphanumeric() || matches!(c, '-' | '_' | '.') {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
