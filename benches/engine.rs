@@ -13,6 +13,7 @@ use voxarm::engine::pose::BodyPose;
 use voxarm::engine::project::Project;
 use voxarm::engine::rig;
 use voxarm::engine::score::FrameScorer;
+use voxarm::engine::silhouette::{SilhouetteConfig, SilhouetteCutter, SilhouetteMode};
 use voxarm::engine::studio::{self, StudioConfig};
 use voxarm::engine::target::Target;
 use voxarm::engine::voxel::Grid;
@@ -75,6 +76,20 @@ fn stages(c: &mut Criterion) {
     let hull = pipeline.carve(&masks).unwrap();
     c.bench_function("silhouettes_4x640x480", |b| {
         b.iter(|| pipeline.silhouettes(&images).unwrap());
+    });
+    // The same images keyed against their border (the studio's blue room as a backdrop):
+    // the per-pixel pass with no background image, both masks cut and cleaned.
+    let backdrop = SilhouetteConfig {
+        mode: SilhouetteMode::Backdrop,
+        ..pipeline.project.silhouette
+    };
+    let cutter = SilhouetteCutter::new(backdrop, None).unwrap();
+    c.bench_function("backdrop_masks_4x640x480", |b| {
+        b.iter(|| {
+            for image in &images {
+                cutter.masks(image).unwrap();
+            }
+        });
     });
     c.bench_function("carve_150x150x100_4cams", |b| {
         b.iter(|| pipeline.carve(&masks).unwrap());

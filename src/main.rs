@@ -1,9 +1,10 @@
-use clap::Parser;
-
-use voxarm::cli::{self, Cli};
+use voxarm::cli;
 
 fn main() {
-    let cli = Cli::parse();
+    let cli = match cli::parse(std::env::args_os()) {
+        Ok(cli) => cli,
+        Err(code) => std::process::exit(code),
+    };
     let code = match cli.command {
         Some(command) => cli::run(command),
         None => open_workbench(cli.project, cli.screenshots),
@@ -33,5 +34,5 @@ fn open_workbench(
     eprintln!(
         "error: this voxarm was built without the `app` feature; rebuild with default features or use a subcommand (voxarm --help)"
     );
-    2
+    1
 }

@@ -22,6 +22,7 @@ pub mod new_project;
 mod overview;
 pub mod pose;
 pub mod silhouettes;
+pub mod skin_learn;
 mod tour;
 pub mod track;
 pub mod viewport;

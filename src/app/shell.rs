@@ -291,7 +291,12 @@ impl WorkbenchApp {
         match self.panel {
             Panel::Overview => super::overview::ui(ui, doc),
             Panel::Calibrate => self.calibrate.ui(ui, doc).apply(doc),
-            Panel::Silhouettes => self.silhouettes.ui(ui, doc, textures, &status).apply(doc),
+            Panel::Silhouettes => {
+                let images = data.map(|d| d.images.as_slice());
+                self.silhouettes
+                    .ui(ui, doc, textures, images, &status)
+                    .apply(doc);
+            }
             Panel::Volume => {
                 let pose = doc
                     .project

@@ -3,13 +3,21 @@
 //! mask laid over it. Every change is a [`Command`] the App applies to the project; the frame
 //! worker then cuts the masks again and re-carves in the background.
 
+use image::RgbImage;
+
 use super::document::Document;
+use super::skin_learn::SkinLearner;
 use super::views::{self, FrameTextures, MaskView};
 use crate::engine::project::Project;
 use crate::engine::silhouette::{
-    CleanupConfig, DistanceMetric, SilhouetteConfig, SilhouetteMode, SilhouetteOverrides, Threshold,
+    CleanupConfig, DistanceMetric, SilhouetteConfig, SilhouetteMode, SilhouetteOverrides,
+    SkinModel, Threshold,
 };
 
+/// Slider ranges of the shadow-aware metric: a shadow darker than 0.05 of the light is
+/// black; a highlight past twice the background is no change of light.
+const ALPHA_LOW_MIN: f64 = 0.05;
+const ALPHA_HIGH_MAX: f64 = 2.0;
 /// Width of the settings column, points.
 const SIDE_WIDTH: f32 = 330.0;
 /// Slider range of the difference threshold, 8-bit levels: the Euclidean distance of two RGB
@@ -78,7 +86,9 @@ fn set(project: &mut Project, scope: Scope, config: SilhouetteConfig) {
                     mode: Some(config.mode),
                     metric: Some(config.difference.metric),
                     threshold: Some(config.difference.threshold),
+                    shadow: Some(config.difference.shadow),
                     skin: Some(config.skin),
+                    skin_model: Some(config.skin_model),
                     cleanup: Some(config.cleanup),
                 };
             }
@@ -100,6 +110,8 @@ pub fn effective(project: &Project, scope: Scope) -> SilhouetteConfig {
 pub struct SilhouettesPanel {
     pub scope: Scope,
     pub view: MaskView,
+    /// Boxes marked on the images and the skin model learned from them.
+    pub skin: SkinLearner,
 }
 
 impl SilhouettesPanel {
@@ -108,6 +120,7 @@ impl SilhouettesPanel {
         ui: &mut egui::Ui,
         doc: &Document,
         textures: Option<&FrameTextures>,
+        images: Option<&[RgbImage]>,
         status: &str,
     ) -> Command {
         let mut command = Command::None;
@@ -115,13 +128,18 @@ impl SilhouettesPanel {
             .default_size(SIDE_WIDTH)
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| {
-                    command = self.side_ui(ui, doc, textures, status);
+                    command = self.side_ui(ui, doc, textures, images, status);
                 });
             });
         let names: Vec<String> = doc.project.cameras.iter().map(|c| c.name.clone()).collect();
         match textures {
             Some(t) => {
-                views::camera_grid_ui(ui, t, &names, self.view, |_, _, _| {});
+                let rect = ui.available_rect_before_wrap();
+                let skin = &self.skin;
+                let cells = views::camera_grid_ui(ui, t, &names, self.view, |painter, c, at| {
+                    skin.draw(painter, c, at);
+                });
+                self.skin.drag_ui(ui, rect, &cells, &t.sizes_px);
             }
             None => {
                 ui.label(status);
@@ -135,6 +153,7 @@ impl SilhouettesPanel {
         ui: &mut egui::Ui,
         doc: &Document,
         textures: Option<&FrameTextures>,
+        images: Option<&[RgbImage]>,
         status: &str,
     ) -> Command {
         let cameras = &doc.project.cameras;
@@ -183,6 +202,16 @@ impl SilhouettesPanel {
         let mut config = before;
         ui.separator();
         config_ui(ui, &mut config);
+        if uses_skin(config.mode) {
+            ui.separator();
+            let on: Vec<usize> = match self.scope {
+                Scope::Linked => (0..cameras.len()).collect(),
+                Scope::Camera(c) => vec![c],
+            };
+            if let Some(model) = self.skin.side_ui(ui, &config, images, &on) {
+                config.skin_model = model;
+            }
+        }
         if config != before {
             command = Command::Set {
                 scope: self.scope,
@@ -216,20 +245,49 @@ fn config_ui(ui: &mut egui::Ui, config: &mut SilhouetteConfig) {
                 SilhouetteMode::Difference,
                 SilhouetteMode::Skin,
                 SilhouetteMode::SkinAndForeground,
+                SilhouetteMode::Backdrop,
             ] {
                 ui.selectable_value(&mut config.mode, mode, mode_name(mode));
             }
         });
-    if config.mode.needs_background() {
-        ui.label("Difference to the background image");
+    let backdrop = config.mode == SilhouetteMode::Backdrop;
+    if config.mode.needs_background() || backdrop {
+        ui.label(if backdrop {
+            "Difference to the backdrop's colour (from the image border)"
+        } else {
+            "Difference to the background image"
+        });
         let d = &mut config.difference;
         ui.horizontal(|ui| {
             ui.selectable_value(&mut d.metric, DistanceMetric::Euclidean, "Euclidean");
             ui.selectable_value(&mut d.metric, DistanceMetric::MaxChannel, "Max channel");
+            ui.selectable_value(&mut d.metric, DistanceMetric::ShadowAware, "Shadow-aware")
+                .on_hover_text(
+                    "Euclidean, but a pixel that is its background darker (a shadow) or a \
+                     little brighter, same chroma, stays background (Horprasert et al.)",
+                );
         });
+        if d.metric == DistanceMetric::ShadowAware {
+            let s = &mut d.shadow;
+            ui.add(
+                egui::Slider::new(&mut s.alpha_low, ALPHA_LOW_MIN..=1.0)
+                    .text("Darkest shadow (x background)"),
+            );
+            ui.add(
+                egui::Slider::new(&mut s.alpha_high, 1.0..=ALPHA_HIGH_MAX)
+                    .text("Brightest highlight (x background)"),
+            );
+        }
         let mut auto = d.threshold == Threshold::Auto;
         if ui
-            .checkbox(&mut auto, "Threshold from the image noise (auto)")
+            .checkbox(
+                &mut auto,
+                if backdrop {
+                    "Threshold from the border's spread (auto)"
+                } else {
+                    "Threshold from the image noise (auto)"
+                },
+            )
             .changed()
         {
             d.threshold = if auto {
@@ -244,10 +302,7 @@ fn config_ui(ui: &mut egui::Ui, config: &mut SilhouetteConfig) {
             );
         }
     }
-    if matches!(
-        config.mode,
-        SilhouetteMode::Skin | SilhouetteMode::SkinAndForeground
-    ) {
+    if uses_skin(config.mode) && config.skin_model == SkinModel::default() {
         ui.label("Skin key (YCbCr, 8-bit levels)");
         let k = &mut config.skin;
         ui.add(egui::Slider::new(&mut k.y_min, 0.0..=255.0).text("Y min"));
@@ -283,6 +338,10 @@ fn changed_field(a: &SilhouetteConfig, b: &SilhouetteConfig) -> &'static str {
             (Threshold::Levels(_), Threshold::Levels(_)) => "threshold",
             _ => "auto threshold",
         }
+    } else if a.difference.shadow != b.difference.shadow {
+        "shadow"
+    } else if a.skin_model != b.skin_model {
+        "skin model"
     } else if a.skin != b.skin {
         "skin"
     } else {
@@ -295,5 +354,13 @@ fn mode_name(mode: SilhouetteMode) -> &'static str {
         SilhouetteMode::Difference => "Background difference",
         SilhouetteMode::Skin => "Skin colour",
         SilhouetteMode::SkinAndForeground => "Skin AND foreground (paper)",
+        SilhouetteMode::Backdrop => "Backdrop key (plain backdrop, no background image)",
     }
+}
+
+fn uses_skin(mode: SilhouetteMode) -> bool {
+    matches!(
+        mode,
+        SilhouetteMode::Skin | SilhouetteMode::SkinAndForeground
+    )
 }

@@ -2,9 +2,12 @@
 //! sequence itself, for footage without a shot of the empty room
 //! ([`crate::engine::pipeline::clean_plate`]), writes it as `backgrounds/CAMERA.png` beside
 //! the project file and makes it the camera's background image (project saved atomically).
+//! Pixels never seen free of the person are transparent (alpha 0) in that PNG: the silhouette
+//! cutter takes them as foreground (the person stood there in every frame sampled) and their
+//! colour is only the plain median.
 //!
-//! Prints per camera the share of pixels never seen free of the person (their colour is a
-//! guess) and the fewest free frames of the others. `--json`: `{"project", "frames",
+//! Prints per camera the share of pixels never seen free and the fewest free frames of the
+//! others. `--json`: `{"project", "frames",
 //! "skipped_frames", "cameras": [{"name", "file", "never_free_px", "never_free_share",
 //! "min_free_frames"}]}`.
 
@@ -81,27 +84,20 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     );
     for plate in &plates.cameras {
         let file = dir.join(format!("{}.png", safe_name(&plate.camera)));
-        let mut png = Vec::new();
-        plate
-            .image
-            .write_to(&mut Cursor::new(&mut png), image::ImageFormat::Png)
-            .with_context(|| format!("encoding the background of camera '{}'", plate.camera))?;
-        fsutil::write_atomic(&file, &png)?;
-        let never_file = dir.join(format!("{}.never_free.png", safe_name(&plate.camera)));
         let m = &plate.never_free;
-        let gray = image::GrayImage::from_fn(m.width() as u32, m.height() as u32, |x, y| {
-            image::Luma([if m.get(x as usize, y as usize) {
-                255
-            } else {
+        let rgba = image::RgbaImage::from_fn(plate.image.width(), plate.image.height(), |x, y| {
+            let [r, g, b] = plate.image.get_pixel(x, y).0;
+            let alpha = if m.get(x as usize, y as usize) {
                 0
-            }])
+            } else {
+                255
+            };
+            image::Rgba([r, g, b, alpha])
         });
         let mut png = Vec::new();
-        gray.write_to(&mut Cursor::new(&mut png), image::ImageFormat::Png)
-            .with_context(|| {
-                format!("encoding the never-free mask of camera '{}'", plate.camera)
-            })?;
-        fsutil::write_atomic(&never_file, &png)?;
+        rgba.write_to(&mut Cursor::new(&mut png), image::ImageFormat::Png)
+            .with_context(|| format!("encoding the background of camera '{}'", plate.camera))?;
+        fsutil::write_atomic(&file, &png)?;
         let stored = PathBuf::from(BACKGROUND_DIR).join(file.file_name().unwrap_or_default());
         if let Some(cam) = project.cameras.iter_mut().find(|c| c.name == plate.camera) {
             cam.images.background = Some(stored.clone());

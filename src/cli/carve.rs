@@ -1,5 +1,7 @@
 //! `voxarm carve PROJECT --frame K`: silhouettes and visual hull of one frame, with per-camera
-//! coverage and blame.
+//! coverage and blame. `--out hull.ply` writes the voxels (coloured by their skin label when
+//! the carve labels skin, by height otherwise), `--mesh` the surface, `--masks DIR` each
+//! camera's silhouettes as PNG (`DIR/<camera>_foreground.png`, `DIR/<camera>_skin.png`).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -7,8 +9,10 @@ use std::time::Instant;
 use serde_json::json;
 
 use super::Outcome;
+use crate::engine::export::{self, PointColour, PointsConfig};
 use crate::engine::pipeline::{FrameMasks, FramePipeline};
 use crate::engine::project::Project;
+use crate::engine::silhouette::SilhouetteMode;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -17,12 +21,17 @@ pub struct Args {
     /// Frame index.
     #[arg(long, default_value_t = 0)]
     pub frame: usize,
-    /// Write the occupied voxels as a PLY point cloud.
+    /// Write the occupied voxels as a PLY point cloud, coloured by their skin label (skin
+    /// orange, the rest grey) when the carve labels skin, by height otherwise.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Write the hull's surface as a PLY mesh.
     #[arg(long)]
     pub mesh: Option<PathBuf>,
+    /// Write each camera's silhouettes into this folder (made if missing) as PNG:
+    /// CAMERA_foreground.png and CAMERA_skin.png.
+    #[arg(long, value_name = "DIR")]
+    pub masks: Option<PathBuf>,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -44,17 +53,31 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     let coverage: Vec<f64> = (0..masks.len())
         .map(|c| pipeline.carver.coverage(&hull, c, &masks[c].carve))
         .collect();
+    let colour = if hull.skin.is_some() {
+        PointColour::Skin
+    } else {
+        PointColour::Height
+    };
     if let Some(path) = &args.out {
-        crate::engine::export::write_points_ply(path, &hull.grid, &hull.set, &Default::default())?;
+        let config = PointsConfig {
+            colour,
+            ..Default::default()
+        };
+        export::write_hull_points_ply(path, &hull, &config)?;
     }
     if let Some(path) = &args.mesh {
-        let mesh = crate::engine::export::mesh::surface_mesh(&hull.grid, &hull.set);
-        crate::engine::export::write_mesh_ply(
-            path,
-            &mesh,
-            crate::engine::export::PlyFormat::BinaryLittleEndian,
-        )?;
+        let mesh = export::mesh::surface_mesh(&hull.grid, &hull.set);
+        export::write_mesh_ply(path, &mesh, export::PlyFormat::BinaryLittleEndian)?;
     }
+    let mask_files = match &args.masks {
+        Some(dir) => {
+            let modes = camera_modes(&pipeline.project);
+            let cameras: Vec<(&str, SilhouetteMode)> =
+                modes.iter().map(|(n, m)| (n.as_str(), *m)).collect();
+            export::masks::write_frame_masks(dir, &cameras, &masks)?
+        }
+        None => Vec::new(),
+    };
     let bbox = hull.bbox_cm();
     let skin = hull
         .skin
@@ -85,6 +108,10 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
             blame[c].removed
         );
     }
+    if let Some(dir) = &args.masks {
+        text += &format!("wrote {} masks into {}\n", mask_files.len(), dir.display());
+    }
+    let mask_files: Vec<String> = mask_files.iter().map(|p| p.display().to_string()).collect();
     Ok(Outcome {
         json: json!({
             "frame": args.frame,
@@ -95,8 +122,22 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
             "blame": blame.iter().map(|b| json!({"camera": b.camera, "removed": b.removed})).collect::<Vec<_>>(),
             "ms": carve_ms,
             "silhouette_ms": silhouette_ms,
+            "masks": mask_files,
+            "ply_colour": if colour == PointColour::Skin { "skin" } else { "height" },
         }),
         text,
         exit_code: 0,
     })
+}
+
+/// Each camera's name and silhouette mode (its overrides applied).
+fn camera_modes(project: &Project) -> Vec<(String, SilhouetteMode)> {
+    project
+        .cameras
+        .iter()
+        .map(|c| {
+            let mode = project.silhouette.with_overrides(&c.silhouette).mode;
+            (c.name.clone(), mode)
+        })
+        .collect()
 }

@@ -1,12 +1,13 @@
 //! `voxarm import FORMAT ...`: make a calibrated project from a calibration made elsewhere.
 //!
 //! - `voxarm import middlebury DIR --out PROJECT`: a Middlebury data set folder (`*_par.txt`).
-//! - `voxarm import pmatrix --camera NAME=MATRIX.txt[:IMAGE] ... --out PROJECT [--size WxH]`:
-//!   one plain 3x4 matrix file per camera.
+//! - `voxarm import pmatrix --camera NAME=MATRIX.txt[:FOOTAGE] ... --out PROJECT [--size WxH]`:
+//!   one plain 3x4 matrix file per camera; FOOTAGE is what `voxarm new` takes (a folder of
+//!   numbered frames, a video or one image).
 //!
-//! An existing project is only replaced with `--force` (its previous version is kept as
-//! `.bak`). With `--json`: `{"project": path, "cameras": [{"name", "image_size_px",
-//! "center_cm", "frames"}]}`.
+//! `--out`'s folder is made when missing. An existing project is only replaced with `--force`
+//! (its previous version is kept as `.bak`). With `--json`: `{"project": path, "frame_count",
+//! "cameras": [{"name", "image_size_px", "center_cm", "frames"}]}`.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -51,14 +52,15 @@ pub struct MiddleburyArgs {
 
 #[derive(Debug, clap::Args)]
 pub struct PmatrixArgs {
-    /// A camera: NAME=MATRIX.txt, or NAME=MATRIX.txt:IMAGE to take the size from the image
-    /// and use it as the camera's frame. Repeat for every camera.
+    /// A camera: NAME=MATRIX.txt, or NAME=MATRIX.txt:FOOTAGE with FOOTAGE a folder of
+    /// numbered frames, a video or one image: the camera's frames, which give its size.
+    /// Repeat for every camera.
     #[arg(long = "camera", value_parser = parse_camera, required = true)]
     pub cameras: Vec<PMatrixCamera>,
     /// The project file to write.
     #[arg(long)]
     pub out: PathBuf,
-    /// Image size WxH in pixels, for cameras without an image.
+    /// Image size WxH in pixels, for cameras without footage.
     #[arg(long, value_parser = parse_size)]
     pub size: Option<[u32; 2]>,
     /// Length unit of the matrices' world: m, cm or mm.
@@ -74,19 +76,19 @@ pub struct PmatrixArgs {
 
 fn parse_camera(s: &str) -> Result<PMatrixCamera, String> {
     let Some((name, rest)) = s.split_once('=') else {
-        return Err(format!("'{s}' is not NAME=MATRIX.txt[:IMAGE]"));
+        return Err(format!("'{s}' is not NAME=MATRIX.txt[:FOOTAGE]"));
     };
     if name.is_empty() || rest.is_empty() {
         return Err(format!("'{s}' needs both a camera name and a matrix file"));
     }
-    let (matrix, image) = match rest.split_once(':') {
-        Some((m, i)) if !i.is_empty() => (m, Some(PathBuf::from(i))),
+    let (matrix, footage) = match rest.split_once(':') {
+        Some((m, f)) if !f.is_empty() => (m, Some(PathBuf::from(f))),
         _ => (rest, None),
     };
     Ok(PMatrixCamera {
         name: name.to_string(),
         matrix: PathBuf::from(matrix),
-        image,
+        footage,
     })
 }
 
@@ -114,6 +116,11 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
             "{} already exists; pass --force to replace it (the old file is kept as .bak)",
             out.display()
         );
+    }
+    // Made first: image paths are stored relative to it, and videos decode into it.
+    if let Some(folder) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(folder)
+            .with_context(|| format!("cannot make the project's folder {}", folder.display()))?;
     }
     let project = match &args.format {
         Format::Middlebury(a) => middlebury::import_dir(&a.dir, &a.out)
@@ -149,7 +156,7 @@ fn outcome(project: &Project, out: &Path) -> Outcome {
             let _ = write!(text, ", centre ({x:.2}, {y:.2}, {z:.2}) cm");
         }
         if let Some(frames) = &pc.images.frames {
-            let _ = write!(text, ", image {frames}");
+            let _ = write!(text, ", frames {frames}");
         }
         text.push('\n');
         cameras.push(json!({
@@ -161,12 +168,17 @@ fn outcome(project: &Project, out: &Path) -> Outcome {
     }
     let _ = writeln!(
         text,
-        "wrote {} ({} calibrated cameras)",
+        "wrote {} ({} calibrated cameras, {} frames)",
         out.display(),
-        project.cameras.len()
+        project.cameras.len(),
+        project.frame_count
     );
     Outcome {
-        json: json!({ "project": out.display().to_string(), "cameras": cameras }),
+        json: json!({
+            "project": out.display().to_string(),
+            "frame_count": project.frame_count,
+            "cameras": cameras,
+        }),
         text,
         exit_code: 0,
     }
@@ -181,8 +193,8 @@ mod tests {
         let c = parse_camera("front=m/front.txt:img/front.png").unwrap();
         assert_eq!(c.name, "front");
         assert_eq!(c.matrix, Path::new("m/front.txt"));
-        assert_eq!(c.image.as_deref(), Some(Path::new("img/front.png")));
-        assert_eq!(parse_camera("side=side.txt").unwrap().image, None);
+        assert_eq!(c.footage.as_deref(), Some(Path::new("img/front.png")));
+        assert_eq!(parse_camera("side=side.txt").unwrap().footage, None);
         assert!(parse_camera("side.txt").is_err());
         assert!(parse_camera("=side.txt").is_err());
         assert_eq!(parse_size("640x480"), Ok([640, 480]));

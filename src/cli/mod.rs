@@ -1,10 +1,14 @@
 //! The `voxarm` command line: one file per subcommand, each a thin call into the engine.
 //!
 //! Every subcommand that reports takes `--json` and then prints exactly one JSON object on
-//! stdout (also on failure: `{"error": "..."}`); otherwise it prints text for people.
+//! stdout (also on failure, the command line's own mistakes included: `{"error": "..."}`);
+//! otherwise it prints text for people. Every failure exits with 1; 2 is kept for "only some
+//! cameras could be solved".
 
+use std::ffi::OsString;
 use std::path::PathBuf;
 
+use clap::error::ErrorKind;
 use clap::{Parser, Subcommand};
 
 pub mod background;
@@ -17,6 +21,7 @@ pub mod new;
 pub mod points;
 pub mod pose;
 pub mod set;
+pub mod skin;
 pub mod studio;
 pub mod track;
 
@@ -63,6 +68,8 @@ pub enum Command {
     Pose(pose::Args),
     /// Set project settings by dotted key (grid, silhouette, carve, fit, filter...).
     Set(set::Args),
+    /// Learn the recording's skin colour from boxes marked on a frame.
+    Skin(skin::Args),
 }
 
 /// An on/off switch for flags like `--occlusion on`.
@@ -76,6 +83,60 @@ impl OnOff {
     pub fn is_on(self) -> bool {
         self == OnOff::On
     }
+}
+
+/// Exit code of every failure, the command line's mistakes included.
+pub const EXIT_FAILURE: i32 = 1;
+
+/// Parses the command line (`args` with the program name first). On a mistake (unknown flag,
+/// missing or bad value) prints it, as one `{"error"}` object on stdout when `--json` is among
+/// the arguments, as text on stderr otherwise, and returns the exit code; `--help` and
+/// `--version` print as usual and return 0.
+pub fn parse<I, T>(args: I) -> Result<Cli, i32>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<OsString> + Clone,
+{
+    let args: Vec<OsString> = args.into_iter().map(Into::into).collect();
+    let e = match Cli::try_parse_from(&args) {
+        Ok(cli) => return Ok(cli),
+        Err(e) => e,
+    };
+    if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
+        // Printing help can only fail on a closed stdout, where nothing can be said anyway.
+        let _ = e.print();
+        return Err(0);
+    }
+    if wants_json(&args) {
+        println!(
+            "{}",
+            serde_json::json!({ "error": argument_error_text(&e) })
+        );
+    } else {
+        let _ = e.print();
+    }
+    Err(EXIT_FAILURE)
+}
+
+/// Whether `--json` is one of the options (before a `--` that ends them).
+fn wants_json(args: &[OsString]) -> bool {
+    args.iter()
+        .skip(1)
+        .take_while(|a| *a != "--")
+        .any(|a| a == "--json")
+}
+
+/// A clap error on one line: its message, tip and usage joined by "; ", without the
+/// "error: " clap starts with.
+fn argument_error_text(e: &clap::Error) -> String {
+    let rendered = e.render().to_string();
+    let lines: Vec<&str> = rendered
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
+    let text = lines.join("; ");
+    text.strip_prefix("error: ").unwrap_or(&text).to_string()
 }
 
 /// Runs a subcommand; returns the process exit code.
@@ -93,6 +154,7 @@ pub fn run(command: Command) -> i32 {
         Command::Points(args) => report(args.json, points::run(&args)),
         Command::Pose(args) => report(args.json, pose::run(&args)),
         Command::Set(args) => report(args.json, set::run(&args)),
+        Command::Skin(args) => report(args.json, skin::run(&args)),
     }
 }
 
@@ -114,7 +176,7 @@ fn report(json: bool, outcome: anyhow::Result<Outcome>) -> i32 {
             } else {
                 eprintln!("error: {message}");
             }
-            1
+            EXIT_FAILURE
         }
     }
 }
@@ -163,5 +225,22 @@ mod tests {
         );
         let plain = anyhow::anyhow!("disk full").context("writing x");
         assert_eq!(chain_text(&plain), "writing x: disk full");
+    }
+
+    #[test]
+    fn argument_mistakes_are_one_line_and_json_is_seen_before_a_double_dash() {
+        let Err(e) = Cli::try_parse_from(["voxarm", "carve", "p.json", "--frmae", "3"]) else {
+            panic!("a misspelt flag parsed");
+        };
+        let text = argument_error_text(&e);
+        assert!(!text.contains('\n') && !text.starts_with("error"), "{text}");
+        assert!(text.contains("--frmae") && text.contains("Usage"), "{text}");
+        let args = |a: &[&str]| a.iter().map(OsString::from).collect::<Vec<_>>();
+        assert!(wants_json(&args(&["voxarm", "carve", "--json", "p"])));
+        assert!(!wants_json(&args(&["voxarm", "set", "p", "--", "--json"])));
+        assert!(
+            !wants_json(&args(&["--json"])),
+            "the program name is not an option"
+        );
     }
 }

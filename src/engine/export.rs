@@ -1,6 +1,8 @@
 //! Export of a carved volume for other tools (MeshLab, Blender, CloudCompare) as PLY.
 //!
-//! - [`write_points_ply`]: one point per occupied voxel centre, optionally coloured by height.
+//! - [`write_points_ply`]: one point per occupied voxel centre, optionally coloured by height;
+//!   [`write_hull_points_ply`] also by the hull's skin label.
+//! - [`masks::write_frame_masks`]: a frame's silhouettes as PNG, per camera.
 //! - [`write_mesh_ply`]: the closed surface of the occupancy ([`mesh::surface_mesh`],
 //!   marching cubes), triangles wound counter-clockwise seen from outside (normals out).
 //!
@@ -14,9 +16,11 @@ use std::path::Path;
 
 use glam::DVec3;
 
+use super::carve::Hull;
 use super::fsutil::{self, FsError};
 use super::voxel::{Grid, VoxelSet};
 
+pub mod masks;
 pub mod mesh;
 
 pub use mesh::{Mesh, surface_mesh};
@@ -58,7 +62,15 @@ pub enum PointColour {
     /// A blue (lowest voxel) to red (highest) ramp over Z: shows the shape at a glance.
     #[default]
     Height,
+    /// By the hull's skin label ([`Hull::skin`]): skin voxels [`SKIN_RGB`], the others
+    /// [`NOT_SKIN_RGB`] (every voxel when the hull has no skin label).
+    Skin,
 }
+
+/// Colour of a skin voxel in a [`PointColour::Skin`] export: a light skin tone.
+pub const SKIN_RGB: [u8; 3] = [235, 170, 130];
+/// Colour of the other voxels: mid grey, which no skin tone is near.
+pub const NOT_SKIN_RGB: [u8; 3] = [128, 128, 128];
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct PointsConfig {
@@ -77,10 +89,30 @@ pub fn write_points_ply(
     occupied: &VoxelSet,
     config: &PointsConfig,
 ) -> Result<usize, ExportError> {
+    write_labelled_points_ply(path, grid, occupied, None, config)
+}
+
+/// Writes a hull's voxel centres (see [`write_points_ply`]), with its skin label for
+/// [`PointColour::Skin`].
+pub fn write_hull_points_ply(
+    path: &Path,
+    hull: &Hull,
+    config: &PointsConfig,
+) -> Result<usize, ExportError> {
+    write_labelled_points_ply(path, &hull.grid, &hull.set, hull.skin.as_ref(), config)
+}
+
+fn write_labelled_points_ply(
+    path: &Path,
+    grid: &Grid,
+    occupied: &VoxelSet,
+    skin: Option<&VoxelSet>,
+    config: &PointsConfig,
+) -> Result<usize, ExportError> {
     let mut count = 0;
     fsutil::write_atomic_with(path, |file| {
         let mut w = BufWriter::new(file);
-        count = write_points(&mut w, grid, occupied, config)?;
+        count = write_labelled_points(&mut w, grid, occupied, skin, config)?;
         w.flush()
     })?;
     Ok(count)
@@ -93,23 +125,34 @@ pub fn write_points(
     occupied: &VoxelSet,
     config: &PointsConfig,
 ) -> io::Result<usize> {
+    write_labelled_points(w, grid, occupied, None, config)
+}
+
+/// [`write_points`] with the skin label `skin` (a set over `grid`) for [`PointColour::Skin`].
+pub fn write_labelled_points(
+    w: &mut impl Write,
+    grid: &Grid,
+    occupied: &VoxelSet,
+    skin: Option<&VoxelSet>,
+    config: &PointsConfig,
+) -> io::Result<usize> {
     let len = grid.len().min(occupied.len());
-    let points: Vec<DVec3> = (0..len)
-        .filter(|&v| occupied.contains(v))
-        .map(|v| grid.center_of_index(v))
-        .collect();
+    let voxels: Vec<usize> = (0..len).filter(|&v| occupied.contains(v)).collect();
+    let points: Vec<DVec3> = voxels.iter().map(|&v| grid.center_of_index(v)).collect();
+    let is_skin = |v: usize| skin.is_some_and(|s| s.contains(v));
     let (z_lo, z_hi) = points
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
             (lo.min(p.z), hi.max(p.z))
         });
-    let colour = |p: DVec3| match config.colour {
+    let colour = |v: usize, p: DVec3| match config.colour {
         PointColour::None => None,
         PointColour::Height => Some(height_colour(if z_hi > z_lo {
             (p.z - z_lo) / (z_hi - z_lo)
         } else {
             0.5
         })),
+        PointColour::Skin => Some(if is_skin(v) { SKIN_RGB } else { NOT_SKIN_RGB }),
     };
     writeln!(w, "ply\nformat {} 1.0", config.format.header_name())?;
     writeln!(w, "{HEADER_COMMENT}")?;
@@ -119,6 +162,10 @@ pub fn write_points(
         points.len(),
         grid.voxel_cm
     )?;
+    if config.colour == PointColour::Skin {
+        let [s, n] = [SKIN_RGB, NOT_SKIN_RGB].map(|c| format!("{} {} {}", c[0], c[1], c[2]));
+        writeln!(w, "comment colour: skin label, skin {s}, not skin {n}")?;
+    }
     writeln!(w, "element vertex {}", points.len())?;
     writeln!(w, "property float x\nproperty float y\nproperty float z")?;
     if config.colour != PointColour::None {
@@ -128,12 +175,12 @@ pub fn write_points(
         )?;
     }
     writeln!(w, "end_header")?;
-    for &p in &points {
+    for (&v, &p) in voxels.iter().zip(&points) {
         let xyz = p.as_vec3().to_array();
         match config.format {
             PlyFormat::Ascii => {
                 write!(w, "{} {} {}", xyz[0], xyz[1], xyz[2])?;
-                if let Some([r, g, b]) = colour(p) {
+                if let Some([r, g, b]) = colour(v, p) {
                     write!(w, " {r} {g} {b}")?;
                 }
                 writeln!(w)?;
@@ -142,7 +189,7 @@ pub fn write_points(
                 for v in xyz {
                     w.write_all(&v.to_le_bytes())?;
                 }
-                if let Some(rgb) = colour(p) {
+                if let Some(rgb) = colour(v, p) {
                     w.write_all(&rgb)?;
                 }
             }

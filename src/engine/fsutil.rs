@@ -3,6 +3,7 @@
 //! [`write_atomic`] writes to a temporary file beside the target, flushes it to disk, keeps
 //! the previous version as `<name>.bak`, then renames the temporary file over the target.
 //! A crash at any moment leaves either the old file or the new one, never half of one.
+//! [`relative_path`] is how a project stores a path next to it.
 
 use std::fs;
 use std::io::Write;
@@ -67,6 +68,35 @@ pub fn write_atomic_with(
     result.map_err(err)
 }
 
+/// The path from the folder `from_dir` to `to`, both absolute and canonical (no `.`, `..` or
+/// symbolic links; `..` then means the real parent), going up with `..` as far as needed:
+/// from `/a/b` to `/a/c/x.png` is `../c/x.png`. `None` when they share no root (another
+/// drive on Windows) or one is relative.
+pub fn relative_path(from_dir: &Path, to: &Path) -> Option<PathBuf> {
+    use std::path::Component;
+    if !from_dir.is_absolute() || !to.is_absolute() {
+        return None;
+    }
+    let from: Vec<Component> = from_dir.components().collect();
+    let target: Vec<Component> = to.components().collect();
+    let root = from
+        .iter()
+        .take_while(|c| matches!(c, Component::Prefix(_) | Component::RootDir))
+        .count();
+    let common = from.iter().zip(&target).take_while(|(a, b)| a == b).count();
+    if common < root {
+        return None;
+    }
+    let mut out = PathBuf::new();
+    for _ in common..from.len() {
+        out.push("..");
+    }
+    for c in &target[common..] {
+        out.push(c.as_os_str());
+    }
+    Some(out)
+}
+
 /// Reads a file to a string with an error that names it.
 pub fn read_to_string(path: &Path) -> Result<String, FsError> {
     fs::read_to_string(path).map_err(|io| FsError::Read {
@@ -78,6 +108,22 @@ pub fn read_to_string(path: &Path) -> Result<String, FsError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn relative_paths_go_up_as_far_as_needed() {
+        let rel = |a: &str, b: &str| relative_path(Path::new(a), Path::new(b));
+        assert_eq!(
+            rel("/a/b", "/a/b/img/x.png"),
+            Some(PathBuf::from("img/x.png"))
+        );
+        assert_eq!(rel("/a/b", "/a/c/x.png"), Some(PathBuf::from("../c/x.png")));
+        assert_eq!(
+            rel("/a/b/c", "/x.png"),
+            Some(PathBuf::from("../../../x.png"))
+        );
+        assert_eq!(rel("/a/b", "/a/b"), Some(PathBuf::new()));
+        assert_eq!(rel("a/b", "/a/x.png"), None);
+    }
 
     #[test]
     fn a_failing_write_leaves_the_old_file_and_no_temp() {

@@ -271,10 +271,39 @@ impl FramePipeline {
             }
             None => None,
         };
-        SilhouetteCutter::new(config, background).map_err(|source| PipelineError::Silhouette {
-            camera: cam.name.clone(),
-            source,
-        })
+        let unknown = self.background_unknown(cam)?;
+        SilhouetteCutter::new(config, background)
+            .and_then(|cutter| cutter.with_unknown(unknown.as_ref()))
+            .map_err(|source| PipelineError::Silhouette {
+                camera: cam.name.clone(),
+                source,
+            })
+    }
+
+    /// The pixels of a camera's background image that are transparent (alpha 0): where
+    /// `voxarm background` never saw the scene free of the person. `None` without a
+    /// background image or an alpha channel.
+    fn background_unknown(&self, cam: &ProjectCamera) -> Result<Option<Mask>, PipelineError> {
+        let Some(path) =
+            camera_image_path(&self.project_path, &cam.images, CameraImage::Background)
+        else {
+            return Ok(None);
+        };
+        let img = image::open(&path).map_err(|e| PipelineError::Image {
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
+        if !img.color().has_alpha() {
+            return Ok(None);
+        }
+        let mut rgba = img.to_rgba8();
+        if let Some([x, y, w, h]) = cam.images.region_px {
+            rgba = image::imageops::crop_imm(&rgba, x, y, w, h).to_image();
+        }
+        let (w, h) = (rgba.width() as usize, rgba.height() as usize);
+        Ok(Some(Mask::from_fn(w, h, |x, y| {
+            rgba.get_pixel(x as u32, y as u32)[3] == 0
+        })))
     }
 
     /// The frames of camera `c` its median background is made of: [`MEDIAN_BACKGROUND_FRAMES`]

@@ -179,7 +179,7 @@ fn load(case: &Case, path: &Path, tmp: &Path) -> Result<Loaded, Failure> {
             let camera = PMatrixCamera {
                 name: "front".into(),
                 matrix: path.to_path_buf(),
-                image: None,
+                footage: None,
             };
             let size = case.size_px.unwrap_or([640, 480]);
             pmatrix::import(

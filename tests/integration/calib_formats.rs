@@ -254,7 +254,11 @@ fn calib_import_of_the_real_qualisys_rig() {
     );
     let project = Project::load(&path).unwrap();
     // From the file: cam01 x, y, z in mm.
-    let expected_cam01 = DVec3::new(146.02323709212087, -190.91590482454608, 189.65058524092062);
+    let expected_cam01 = DVec3::new(
+        146.023_237_092_120_9,
+        -190.915_904_824_546,
+        189.650_585_240_920_6,
+    );
     let cam01 = project.cameras[0].camera().unwrap();
     assert!(cam01.center_in_world().distance(expected_cam01) < 1e-6);
     for pc in &project.cameras {

@@ -228,7 +228,7 @@ fn footage_mistakes_are_named_by_file() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-fn have_ffmpeg() -> bool {
+pub(crate) fn have_ffmpeg() -> bool {
     let found = Command::new("ffmpeg")
         .arg("-version")
         .output()

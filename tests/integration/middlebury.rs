@@ -60,18 +60,21 @@ const TEMPLE: DataSet = DataSet {
     ],
 };
 
+/// The data set's folder; `None` (the test skips) when it is absent, a failure instead with
+/// `REQUIRE_DATA_TESTS=1` (CI).
 fn data_dir(set: &DataSet) -> Option<PathBuf> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
-    if !root.is_dir() {
-        println!("SKIPPED: ../shared/data absent");
-        return None;
-    }
     let dir = root.join("middlebury").join(set.folder);
-    if !dir.is_dir() {
-        println!("SKIPPED: ../shared/data/middlebury/{} absent", set.folder);
-        return None;
+    if dir.is_dir() {
+        return Some(dir);
     }
-    Some(dir)
+    assert!(
+        std::env::var("REQUIRE_DATA_TESTS").as_deref() != Ok("1"),
+        "REQUIRE_DATA_TESTS=1 but {} is absent",
+        dir.display()
+    );
+    println!("SKIPPED: {} absent", dir.display());
+    None
 }
 
 /// One side of the box: axis 0..3, `max` false for the minimum side.
@@ -465,4 +468,107 @@ fn cli_import_prints_one_json_object_and_keeps_an_existing_project() {
         json["error"].as_str().unwrap().contains("--force"),
         "{json}"
     );
+}
+
+/// What a new user does: `voxarm import middlebury DIR --out P`, then `voxarm carve P`, with
+/// nothing set by hand (the import keys the black backdrop). The hull holds the object: the
+/// object touches every side of its published tight box, so the hull's voxels inside that box
+/// (grown by [`BBOX_TOLERANCE_CM`]) reach each side within the tolerance (outside the box the
+/// hull may go on: views that do not see a voxel have no say in the CLI's carve); and it
+/// re-projects onto every good silhouette.
+#[test]
+fn import_then_carve_just_works_on_the_dino() {
+    let Some(dir) = data_dir(&DINO) else {
+        return;
+    };
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("middlebury-import-carve");
+    let _ = std::fs::remove_dir_all(&out);
+    // A folder that does not exist yet: the import makes it.
+    let project = out.join("dino/project.json");
+    let voxarm = |args: &[&std::ffi::OsStr]| {
+        let output = std::process::Command::new(env!("CARGO_BIN_EXE_voxarm"))
+            .args(args)
+            .arg("--json")
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8(output.stdout).unwrap();
+        let json: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+        assert_eq!(output.status.code(), Some(0), "{args:?}: {json}");
+        json
+    };
+    voxarm(&[
+        "import".as_ref(),
+        "middlebury".as_ref(),
+        dir.as_os_str(),
+        "--out".as_ref(),
+        project.as_os_str(),
+    ]);
+    let ply = out.join("hull.ply");
+    let carved = voxarm(&[
+        "carve".as_ref(),
+        project.as_os_str(),
+        "--out".as_ref(),
+        ply.as_os_str(),
+    ]);
+    println!("import + carve: {carved}");
+    let box_cm = DINO.bbox_m.map(|corner| corner.map(|v| v * 100.0));
+    let near_box = |p: &[f64; 3]| {
+        (0..3).all(|a| {
+            p[a] >= box_cm[0][a] - BBOX_TOLERANCE_CM && p[a] <= box_cm[1][a] + BBOX_TOLERANCE_CM
+        })
+    };
+    let mut reach = [[f64::INFINITY; 3], [f64::NEG_INFINITY; 3]];
+    for p in ply_points(&std::fs::read(&ply).unwrap())
+        .iter()
+        .filter(|p| near_box(p))
+    {
+        for a in 0..3 {
+            reach[0][a] = reach[0][a].min(p[a]);
+            reach[1][a] = reach[1][a].max(p[a]);
+        }
+    }
+    println!("  hull near the box: {reach:.2?} cm, published {box_cm:.2?} cm");
+    for a in 0..3 {
+        for m in 0..2 {
+            assert!(
+                (reach[m][a] - box_cm[m][a]).abs() <= BBOX_TOLERANCE_CM,
+                "axis {a}: the hull's voxels near the box reach {reach:?}, the box is {box_cm:?}"
+            );
+        }
+    }
+    let good = middlebury::good_silhouettes(&dir).unwrap().unwrap();
+    let names = Project::load(&project).unwrap().cameras;
+    let coverage: Vec<f64> = serde_json::from_value(carved["coverage"].clone()).unwrap();
+    assert_eq!(coverage.len(), names.len());
+    for (cam, share) in names.iter().zip(&coverage) {
+        if good.contains(&cam.name) {
+            assert!(
+                *share >= MIN_COVERAGE,
+                "{}: the hull covers {:.2} % of its silhouette",
+                cam.name,
+                share * 100.0
+            );
+        }
+    }
+}
+
+/// The points of a binary little-endian PLY that `voxarm carve --out` wrote: x, y, z as f32,
+/// then 3 colour bytes when the header has them.
+fn ply_points(bytes: &[u8]) -> Vec<[f64; 3]> {
+    let end = b"end_header\n";
+    let body = bytes.windows(end.len()).position(|w| w == end).unwrap() + end.len();
+    let header = String::from_utf8_lossy(&bytes[..body]);
+    let stride = 12
+        + if header.contains("property uchar red") {
+            3
+        } else {
+            0
+        };
+    bytes[body..]
+        .chunks_exact(stride)
+        .map(|v| {
+            let f = |i: usize| f64::from(f32::from_le_bytes([v[i], v[i + 1], v[i + 2], v[i + 3]]));
+            [f(0), f(4), f(8)]
+        })
+        .collect()
 }

@@ -224,6 +224,55 @@ fn mesh_ply_round_trips_through_a_file() {
 }
 
 #[test]
+fn skin_labelled_points_take_the_skin_colour_and_the_rest_grey() {
+    let g = grid([6, 5, 4], 1.0);
+    let set = set_where(&g, |p| p.z < 42.0);
+    let skin = set_where(&g, |p| p.z < 42.0 && p.x > 0.0);
+    let config = PointsConfig {
+        format: PlyFormat::Ascii,
+        colour: PointColour::Skin,
+    };
+    let mut bytes = Vec::new();
+    let n = write_labelled_points(&mut bytes, &g, &set, Some(&skin), &config).unwrap();
+    assert_eq!(n, set.count());
+    let h = parse_header(&bytes);
+    assert_eq!(h.elements[0].2.len(), 6);
+    let rows: Vec<Vec<f64>> = std::str::from_utf8(&bytes[h.body..])
+        .unwrap()
+        .lines()
+        .map(|r| r.split(' ').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let (mut skin_rows, mut grey_rows) = (0, 0);
+    for row in &rows {
+        let rgb = [row[3], row[4], row[5]].map(|c| c as u8);
+        if row[0] > 0.0 {
+            assert_eq!(rgb, SKIN_RGB, "{row:?}");
+            skin_rows += 1;
+        } else {
+            assert_eq!(rgb, NOT_SKIN_RGB, "{row:?}");
+            grey_rows += 1;
+        }
+    }
+    assert_eq!(
+        (skin_rows, skin_rows + grey_rows),
+        (skin.count(), set.count())
+    );
+    // No label: every voxel is "not skin".
+    let mut unlabelled = Vec::new();
+    write_labelled_points(&mut unlabelled, &g, &set, None, &config).unwrap();
+    let body = parse_header(&unlabelled).body;
+    let text = std::str::from_utf8(&unlabelled[body..]).unwrap();
+    let grey = format!(
+        " {} {} {}",
+        NOT_SKIN_RGB[0], NOT_SKIN_RGB[1], NOT_SKIN_RGB[2]
+    );
+    assert_eq!(
+        text.lines().filter(|l| l.ends_with(&grey)).count(),
+        set.count()
+    );
+}
+
+#[test]
 fn height_colours_run_from_blue_to_red() {
     assert_eq!(height_colour(0.0), [0, 0, 255]);
     assert_eq!(height_colour(0.5), [0, 255, 0]);

@@ -1,9 +1,12 @@
 //! The automatic pose: the whole body from one frame's hull, with no prior pose.
 //!
 //! 1. **Where the trunk is**: the hull is eroded until nothing is left; the trunk is the
-//!    thickest part of a person, so the centroid of the deepest voxels (those surviving at
-//!    least [`DEEP_SHARE`] of the deepest one's erosions) gives its column (x, y).
-//! 2. **Torso hypotheses**: in that column, the waist height over the whole grid (every
+//!    thickest part of a person, so around the deepest voxel the centroid of the deep ones
+//!    (those surviving at least [`DEEP_SHARE`] of its erosions) gives a column (x, y). The
+//!    next deepest voxels a trunk's width away give up to two more columns: a second person
+//!    or a ghost volume beside the body then gets its own column instead of pulling one
+//!    centroid between them.
+//! 2. **Torso hypotheses**: in each column, the waist height over the whole grid (every
 //!    `AUTO_Z_STEP_VOXELS` voxels), the yaw all round (every [`YAW_STEP_DEG`]) and a few
 //!    forward leans are scored by the torso's two-sided score (the head's shell tells the
 //!    height; the trunk's width against its depth tells the yaw up to a half turn); the best
@@ -47,6 +50,14 @@ const TORSO_KEEP: usize = 4;
 const TORSO_MARGIN: f64 = 0.08;
 /// Whole-pose scores within this share of the best tie, and the facing decides.
 pub const TIE_SHARE: f64 = 0.01;
+/// Trunk columns tried (a person and, say, a second one or a ghost beside them).
+const TRUNK_COLUMNS: usize = 3;
+/// Two trunk columns are at least this far apart (cm): an adult trunk's width, so one body
+/// gives one column.
+const COLUMN_SPACING_CM: f64 = 35.0;
+/// A trunk column's core voxels lie within this of its deepest voxel (cm): half a trunk's
+/// width.
+const COLUMN_RADIUS_CM: f64 = 17.0;
 /// A torso whose samples are less than this share in the hull is no person.
 pub const MIN_TORSO_HITS: f64 = 0.6;
 
@@ -176,22 +187,47 @@ fn nearest_turn(yaw: f64, reference: f64) -> f64 {
     yaw + 360.0 * ((reference - yaw) / 360.0).round()
 }
 
-/// The column the trunk stands in: the centroid of the deepest voxels.
-fn trunk_column(scorer: &FrameScorer<'_>) -> [f64; 2] {
+/// The columns a trunk may stand in: around each of the deepest voxels that lie at least
+/// [`COLUMN_SPACING_CM`] apart (in x, y) from a deeper one, the depth-weighted centroid of the
+/// core voxels (depth >= [`DEEP_SHARE`] of that voxel's) within [`COLUMN_RADIUS_CM`]; at most
+/// [`TRUNK_COLUMNS`], deepest first. One person gives one column; a second person, or a ghost
+/// volume beside the body, gives its own instead of pulling one centroid between them.
+fn trunk_columns(scorer: &FrameScorer<'_>) -> Vec<[f64; 2]> {
     let depths = scorer.depths();
-    let deepest = depths.iter().copied().max().unwrap_or(0);
-    let floor = (DEEP_SHARE * f64::from(deepest)).ceil() as u16;
-    let (mut sum, mut weight) = ([0.0; 2], 0.0);
-    for (&v, &d) in scorer.occupied().iter().zip(&depths) {
-        if d >= floor {
-            let c = scorer.grid.center_of_index(v as usize);
-            let w = f64::from(d) + 1.0;
-            sum[0] += w * c.x;
-            sum[1] += w * c.y;
-            weight += w;
+    let mut order: Vec<usize> = (0..depths.len()).collect();
+    order.sort_by(|&a, &b| depths[b].cmp(&depths[a]));
+    let xy = |i: usize| {
+        let c = scorer.grid.center_of_index(scorer.occupied()[i] as usize);
+        [c.x, c.y]
+    };
+    let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+    let mut peaks: Vec<(usize, [f64; 2])> = Vec::new();
+    for &i in &order {
+        if peaks.len() == TRUNK_COLUMNS || depths[i] == 0 {
+            break;
+        }
+        let p = xy(i);
+        if peaks.iter().all(|&(_, q)| dist(p, q) >= COLUMN_SPACING_CM) {
+            peaks.push((i, p));
         }
     }
-    [sum[0] / weight.max(1e-9), sum[1] / weight.max(1e-9)]
+    peaks
+        .iter()
+        .map(|&(i, centre)| {
+            let floor = (DEEP_SHARE * f64::from(depths[i])).ceil() as u16;
+            let (mut sum, mut weight) = ([0.0; 2], 0.0);
+            for (j, &d) in depths.iter().enumerate() {
+                let p = xy(j);
+                if d >= floor && dist(p, centre) <= COLUMN_RADIUS_CM {
+                    let w = f64::from(d) + 1.0;
+                    sum[0] += w * p[0];
+                    sum[1] += w * p[1];
+                    weight += w;
+                }
+            }
+            [sum[0] / weight.max(1e-9), sum[1] / weight.max(1e-9)]
+        })
+        .collect()
 }
 
 /// The best distinct torso placements, fitted, within [`TORSO_MARGIN`] of the best.
@@ -202,7 +238,7 @@ fn torso_hypotheses(
 ) -> Result<Vec<TorsoPlacement>, AutoError> {
     let model = scorer.model;
     let grid = &scorer.grid;
-    let [x, y] = trunk_column(scorer);
+    let columns = trunk_columns(scorer);
     let z_step = AUTO_Z_STEP_VOXELS * grid.voxel_cm;
     let z_lo = grid.origin_cm[2] - model.body.head.z_cm[1];
     let z_hi = grid.max_cm().z;
@@ -213,9 +249,13 @@ fn torso_hypotheses(
     let yaws: Vec<f64> = (0..(360.0 / YAW_STEP_DEG).round() as usize)
         .map(|i| facing_deg + i as f64 * YAW_STEP_DEG)
         .collect();
-    let mut scan: Vec<(f64, TorsoPlacement)> = heights
+    let starts: Vec<([f64; 2], f64)> = columns
+        .iter()
+        .flat_map(|&c| heights.iter().map(move |&z| (c, z)))
+        .collect();
+    let mut scan: Vec<(f64, TorsoPlacement)> = starts
         .par_iter()
-        .flat_map_iter(|&z| {
+        .flat_map_iter(|&([x, y], z)| {
             let yaws = &yaws;
             yaws.iter().flat_map(move |&yaw| {
                 LEANS_DEG.iter().map(move |&lean| {

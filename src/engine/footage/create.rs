@@ -6,13 +6,10 @@
 
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 
-use super::video::{self, is_video};
-use super::{
-    FootageError, FrameSequence, IMAGE_EXTENSIONS, common_frames, frame_size, is_image_name,
-    scan_folder,
-};
+use super::FootageError;
+use super::sources::{CameraFootage, read_cameras};
 use crate::engine::io::stored_image_path;
 use crate::engine::project::{CameraImages, Project, ProjectCamera};
 use crate::engine::target::Target;
@@ -111,75 +108,6 @@ impl NewProject {
     }
 }
 
-/// Resolves one source path into its frames (decoding a video into the cache).
-fn sequence_of(
-    camera: &str,
-    path: &Path,
-    cache_dir: &Path,
-    progress: &dyn Fn(&str, f32),
-    cancel: &AtomicBool,
-) -> Result<(FrameSequence, Option<f64>), FootageError> {
-    if !path.exists() {
-        return Err(FootageError::NotFound {
-            camera: camera.to_string(),
-            path: path.to_path_buf(),
-        });
-    }
-    if path.is_dir() {
-        return Ok((scan_folder(camera, path)?, None));
-    }
-    if is_video(path) {
-        let label = format!("decoding {} (camera {camera})", path.display());
-        let decoded = video::decode(
-            path,
-            cache_dir,
-            &|n| progress(&format!("{label}: {n} frames"), 0.0),
-            cancel,
-        )?;
-        return Ok((decoded.frames, decoded.fps));
-    }
-    if is_image_name(&path.to_string_lossy()) {
-        return Ok((FrameSequence::single(path), None));
-    }
-    Err(FootageError::UnknownSource {
-        camera: camera.to_string(),
-        path: path.to_path_buf(),
-        extensions: format!(
-            "images: {}; video: {}",
-            IMAGE_EXTENSIONS.join(" "),
-            video::VIDEO_EXTENSIONS.join(" ")
-        ),
-    })
-}
-
-/// The string stored for a frame pattern: relative to the project folder when inside it.
-/// Only the file name may hold a `%` (the pattern's own).
-fn stored_pattern(
-    camera: &str,
-    pattern: &Path,
-    project_path: &Path,
-) -> Result<String, FootageError> {
-    let unstorable = || FootageError::UnstorablePath {
-        camera: camera.to_string(),
-        path: pattern.to_path_buf(),
-    };
-    let dir = match pattern.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let stored_dir = stored_image_path(dir, project_path);
-    let (Some(dir_text), Some(file)) = (
-        stored_dir.to_str(),
-        pattern.file_name().and_then(|f| f.to_str()),
-    ) else {
-        return Err(unstorable());
-    };
-    if dir_text.contains('%') {
-        return Err(unstorable());
-    }
-    Ok(stored_dir.join(file).to_string_lossy().into_owned())
-}
-
 /// Checks a still image (background, calibration) against the camera's full frame size and
 /// returns the path to store.
 fn still_image(
@@ -234,71 +162,39 @@ pub fn create(
         message: format!("cannot create the project folder: {e}"),
     })?;
     let project_path = &spec.project_path;
-    let mut notes = Vec::new();
-    let mut fps = spec.fps;
-    // One sequence per camera; quad cameras share one.
-    let mut sequences: Vec<(String, FrameSequence)> = Vec::new();
-    if let Some(quad) = &spec.quad {
-        let (seq, video_fps) = sequence_of(
-            "quad",
-            &quad.source,
-            &folder.join("cache").join("quad"),
-            progress,
-            cancel,
-        )?;
-        fps = fps.or(video_fps);
-        sequences.push(("quad".into(), seq));
-    } else {
-        for (i, cam) in spec.cameras.iter().enumerate() {
-            if cancel.load(Ordering::Relaxed) {
-                return Err(FootageError::Cancelled);
-            }
-            progress(
-                &format!("reading camera {}", cam.name),
-                i as f32 / spec.cameras.len() as f32,
-            );
-            let cache = folder.join("cache").join(&cam.name);
-            let (seq, video_fps) = sequence_of(&cam.name, &cam.path, &cache, progress, cancel)?;
-            fps = fps.or(video_fps);
-            sequences.push((cam.name.clone(), seq));
-        }
-    }
-    let common = common_frames(&sequences)?;
-    for ((name, _), extra) in sequences.iter().zip(&common.extra) {
-        if let Some(file) = extra.first() {
-            notes.push(format!(
-                "camera '{name}': {} frame(s) that other cameras lack are left out (e.g. {})",
-                extra.len(),
-                file.display()
-            ));
-        }
-    }
-    progress("checking image sizes", 0.9);
-    let mut sizes = Vec::new();
-    for (name, seq) in &sequences {
-        sizes.push(frame_size(name, seq, common.first, common.count)?);
-    }
+    // Quad cameras share one source, read as the camera "quad" (cache/quad/ for a video).
+    let sources: Vec<(String, PathBuf)> = match &spec.quad {
+        Some(quad) => vec![("quad".into(), quad.source.clone())],
+        None => spec
+            .cameras
+            .iter()
+            .map(|c| (c.name.clone(), c.path.clone()))
+            .collect(),
+    };
+    let footage = read_cameras(&sources, project_path, progress, cancel)?;
+    let mut notes = footage.notes.clone();
+    let fps = spec.fps.or(footage.fps);
     let cameras = if let Some(quad) = &spec.quad {
-        quad_cameras(quad, &sequences[0].1, sizes[0], common.first, project_path)?
+        quad_cameras(quad, &footage.cameras[0], footage.first, project_path)?
     } else {
         let mut cameras = Vec::new();
-        for ((cam, (_, seq)), size) in spec.cameras.iter().zip(&sequences).zip(&sizes) {
+        for (cam, frames) in spec.cameras.iter().zip(&footage.cameras) {
             let still = |what, p: &Option<PathBuf>| {
                 p.as_deref()
-                    .map(|p| still_image(&cam.name, what, p, *size, project_path))
+                    .map(|p| still_image(&cam.name, what, p, frames.size_px, project_path))
                     .transpose()
             };
             cameras.push(ProjectCamera {
                 name: cam.name.clone(),
-                image_size_px: *size,
+                image_size_px: frames.size_px,
                 image_from_world: None,
                 distortion: Default::default(),
                 correspondences: Vec::new(),
                 images: CameraImages {
                     background: still("background", &cam.background)?,
                     calibration: still("calibration", &cam.calibration)?,
-                    frames: Some(stored_pattern(&cam.name, &seq.pattern, project_path)?),
-                    first_frame: common.first,
+                    frames: Some(frames.pattern.clone()),
+                    first_frame: footage.first,
                     region_px: None,
                 },
                 silhouette: Default::default(),
@@ -327,32 +223,31 @@ pub fn create(
             .unwrap_or_else(|| "footage".into())
     });
     let mut project = Project::new(name, cameras);
-    project.frame_count = common.count;
+    project.frame_count = footage.count;
     project.fps = fps;
     if let Some(target) = &spec.target {
         Target::load(target).map_err(super::super::project::ProjectError::from)?;
         project.target = Some(stored_image_path(target, project_path));
     }
-    if common.count == 1 {
+    if footage.count == 1 {
         notes.push(
             "the footage has a single frame: it can be carved and fitted, not tracked".into(),
         );
     }
     Ok(NewProjectReport {
         project,
-        first_number: common.first,
+        first_number: footage.first,
         notes,
     })
 }
 
 fn quad_cameras(
     quad: &QuadLayout,
-    seq: &FrameSequence,
-    size: [u32; 2],
+    footage: &CameraFootage,
     first_frame: usize,
     project_path: &Path,
 ) -> Result<Vec<ProjectCamera>, FootageError> {
-    let frames = stored_pattern("quad", &seq.pattern, project_path)?;
+    let (frames, size) = (footage.pattern.clone(), footage.size_px);
     let still = |what, p: &Option<PathBuf>| {
         p.as_deref()
             .map(|p| still_image("quad", what, p, size, project_path))

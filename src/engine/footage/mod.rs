@@ -22,9 +22,11 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 
 pub mod create;
+pub mod sources;
 pub mod video;
 
 pub use create::{CameraSource, NewProject, NewProjectReport, QuadLayout, create};
+pub use sources::{CameraFootage, Footage, read_cameras};
 
 /// Image file extensions a frame folder may hold (lower case).
 pub const IMAGE_EXTENSIONS: [&str; 6] = ["png", "jpg", "jpeg", "tif", "tiff", "bmp"];

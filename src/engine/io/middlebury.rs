@@ -10,7 +10,8 @@
 //!
 //! Silhouettes are not part of the data; the README gives a recipe for its black background,
 //! which [`silhouette`] follows: threshold the colour at 0.19 of full scale, dilate by 10 px,
-//! erode by 7 px.
+//! erode by 7 px. The imported project keys that backdrop itself
+//! ([`SilhouetteMode::Backdrop`]), so it carves as it is.
 
 use std::path::{Path, PathBuf};
 
@@ -23,6 +24,7 @@ use super::{ImportError, ImportedCamera, WorldUnit, build_project, image_size_px
 use crate::engine::fsutil;
 use crate::engine::mask::Mask;
 use crate::engine::project::Project;
+use crate::engine::silhouette::SilhouetteMode;
 
 /// Suffix of the calibration file in a data set folder.
 pub const PAR_SUFFIX: &str = "_par.txt";
@@ -219,7 +221,10 @@ pub fn import_par_file(par_path: &Path, project_path: &Path) -> Result<Project, 
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let name = file_name.strip_suffix(PAR_SUFFIX).unwrap_or(&file_name);
-    build_project(name, cameras, project_path)
+    let mut project = build_project(name, cameras, project_path)?;
+    // The data sets are shot on a black backdrop and come with no background image.
+    project.silhouette.mode = SilhouetteMode::Backdrop;
+    Ok(project)
 }
 
 /// The camera names (image stems) listed in the folder's `*_good_silhouette_images.txt`,

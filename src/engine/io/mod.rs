@@ -18,8 +18,9 @@
 //! y down, so the centre of the first pixel is (0.5, 0.5); Middlebury files and plain matrices
 //! are read and written with the numbers as given. OpenCV and the tools built on it put the
 //! centre of the first pixel at (0, 0): [`opencv`] and [`anipose`] shift the principal point
-//! by half a pixel each way ([`foreign::PixelOrigin`]). A stored image path is relative to the project file's folder when
-//! the image lies inside it, absolute otherwise; it is used as a frame "pattern" without
+//! by half a pixel each way ([`foreign::PixelOrigin`]). A stored image path is relative to
+//! the project file's folder (with `..` where the image lies outside it), absolute only where
+//! no relative path exists ([`stored_image_path`]); it is used as a frame "pattern" without
 //! `%d`, which [`crate::engine::project::frame_path`] returns unchanged. The project's voxel
 //! grid is set to the box most cameras see ([`grid::suggested_grid`]).
 
@@ -28,7 +29,8 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Matrix3x4, Matrix4};
 
 use super::camera::{Camera, CameraError, matrix_to_rows};
-use super::fsutil::FsError;
+use super::footage::FootageError;
+use super::fsutil::{self, FsError};
 use super::project::{CameraImages, Project, ProjectCamera};
 
 pub mod anipose;
@@ -46,6 +48,9 @@ pub mod qualisys;
 pub enum ImportError {
     #[error(transparent)]
     Io(#[from] FsError),
+    /// A camera's footage (frame folder, video, image) could not be read.
+    #[error(transparent)]
+    Footage(#[from] FootageError),
     /// A line (or a whole matrix file) has the wrong number of values.
     #[error("{path}:{line}: {what} needs {expected} values, found {found}; fix that line")]
     ValueCount {
@@ -297,15 +302,23 @@ pub fn image_size_px(camera: &str, path: &Path) -> Result<[u32; 2], ImportError>
         })
 }
 
-/// The path to store for `image`: relative to the project file's folder when the image lies
-/// inside it, absolute otherwise (both resolved through symbolic links when they exist).
+/// The path to store for `image`: relative to the project file's folder, going up with `..`
+/// where the image lies outside it ([`fsutil::relative_path`]; both resolved through symbolic
+/// links, so [`Project::resolve`] finds the same file). Absolute where no relative path
+/// exists (another drive), and when the image or the folder does not exist yet, unless the
+/// image lies inside the folder.
 pub fn stored_image_path(image: &Path, project_path: &Path) -> PathBuf {
-    let image = std::fs::canonicalize(image).unwrap_or_else(|_| absolute(image));
     let folder = match project_path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    let folder = std::fs::canonicalize(&folder).unwrap_or_else(|_| absolute(&folder));
+    let (image, folder) = match (std::fs::canonicalize(image), std::fs::canonicalize(&folder)) {
+        (Ok(image), Ok(folder)) => return fsutil::relative_path(&folder, &image).unwrap_or(image),
+        (image_c, folder_c) => (
+            image_c.unwrap_or_else(|_| absolute(image)),
+            folder_c.unwrap_or_else(|_| absolute(&folder)),
+        ),
+    };
     match image.strip_prefix(&folder) {
         Ok(relative) => relative.to_path_buf(),
         Err(_) => image,
@@ -437,11 +450,20 @@ mod tests {
     fn images_inside_the_project_folder_are_stored_relative() {
         let dir = std::env::temp_dir().join(format!("voxarm-io-rel-{}", std::process::id()));
         std::fs::create_dir_all(dir.join("img")).unwrap();
+        std::fs::create_dir_all(dir.join("takes/one")).unwrap();
         let image = dir.join("img/a.png");
         std::fs::write(&image, b"x").unwrap();
         assert_eq!(
             stored_image_path(&image, &dir.join("project.json")),
             Path::new("img/a.png")
+        );
+        // Beside the project's folder: up and down again, and found again from there.
+        let project = dir.join("takes/one/project.json");
+        let stored = stored_image_path(&image, &project);
+        assert_eq!(stored, Path::new("../../img/a.png"));
+        assert_eq!(
+            std::fs::read(Project::resolve(&project, &stored)).unwrap(),
+            b"x"
         );
         let elsewhere = stored_image_path(&image, Path::new("/nonexistent-voxarm/p.json"));
         assert!(elsewhere.is_absolute() && elsewhere.ends_with("img/a.png"));

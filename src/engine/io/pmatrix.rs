@@ -2,15 +2,20 @@
 //! `image_from_world`, row by row, separated by whitespace or commas, `#` starting a comment
 //! (so `3 lines of 4`, `1 line of 12`, or a CSV export all read the same).
 //!
-//! The image size comes from the camera's image header when an image is given, else from the
-//! caller; the world unit is the caller's ([`WorldUnit`]), rescaled to voxarm's centimetres.
+//! A camera's footage, when given, is what `voxarm new` takes (a folder of numbered frames, a
+//! video decoded into `cache/NAME/` beside the project, or one image; see
+//! [`crate::engine::footage`]): it becomes the camera's frames and gives the image size, else
+//! the size is the caller's. Cameras with footage are matched by frame number. The world
+//! unit is the caller's ([`WorldUnit`]), rescaled to voxarm's centimetres.
 //! [`write_matrix`] writes one back (used by `calib export --format pmatrix`).
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
 
 use nalgebra::Matrix3x4;
 
-use super::{ImportError, ImportedCamera, WorldUnit, build_project, image_size_px, number, tokens};
+use super::{ImportError, ImportedCamera, WorldUnit, build_project, number, tokens};
+use crate::engine::footage::{self, CameraFootage};
 use crate::engine::fsutil;
 use crate::engine::project::Project;
 
@@ -23,8 +28,9 @@ pub struct PMatrixCamera {
     pub name: String,
     /// The text file with the 12 numbers.
     pub matrix: PathBuf,
-    /// The camera's image, if any: gives the image size and becomes its frame.
-    pub image: Option<PathBuf>,
+    /// The camera's footage, if any (a folder of numbered frames, a video or one image):
+    /// gives the image size and becomes its frames.
+    pub footage: Option<PathBuf>,
 }
 
 /// Parses a matrix file's text (`path` is only used in messages). Returns the matrix and
@@ -75,8 +81,10 @@ pub fn write_matrix(image_from_world: &Matrix3x4<f64>, unit: WorldUnit) -> Strin
     out
 }
 
-/// Imports the cameras as a project to be saved at `project_path`. `size_px` is used for a
-/// camera without an image, and must agree with the image of one that has it.
+/// Imports the cameras as a project to be saved at `project_path`, whose folder must exist
+/// when a camera's footage is a video (its frames are decoded into the folder's cache).
+/// `size_px` is used for a camera without footage, and must agree with the footage of one
+/// that has it.
 pub fn import(
     name: &str,
     cameras: &[PMatrixCamera],
@@ -84,24 +92,42 @@ pub fn import(
     unit: WorldUnit,
     project_path: &Path,
 ) -> Result<Project, ImportError> {
+    let sources: Vec<(String, PathBuf)> = cameras
+        .iter()
+        .filter_map(|c| Some((c.name.clone(), c.footage.clone()?)))
+        .collect();
+    let footage = if sources.is_empty() {
+        None
+    } else {
+        let cancel = AtomicBool::new(false);
+        Some(footage::read_cameras(
+            &sources,
+            project_path,
+            &|_, _| {},
+            &cancel,
+        )?)
+    };
+    let frames_of = |camera: &str| -> Option<&CameraFootage> {
+        footage.as_ref()?.cameras.iter().find(|f| f.name == camera)
+    };
     let mut imported = Vec::with_capacity(cameras.len());
     for cam in cameras {
         let text = fsutil::read_to_string(&cam.matrix)?;
         let (matrix, line) = parse_matrix(&text, &cam.matrix)?;
-        let image_size_px = match (&cam.image, size_px) {
-            (Some(image), given) => {
-                let actual = image_size_px(&cam.name, image)?;
+        let frames = cam.footage.as_ref().and_then(|_| frames_of(&cam.name));
+        let image_size_px = match (frames, size_px) {
+            (Some(frames), given) => {
                 if let Some(given) = given
-                    && given != actual
+                    && given != frames.size_px
                 {
                     return Err(ImportError::SizeMismatch {
                         camera: cam.name.clone(),
-                        path: image.clone(),
+                        path: cam.footage.clone().unwrap_or_default(),
                         given,
-                        actual,
+                        actual: frames.size_px,
                     });
                 }
-                actual
+                frames.size_px
             }
             (None, Some(given)) => given,
             (None, None) => {
@@ -115,10 +141,21 @@ pub fn import(
             source: (cam.matrix.clone(), line),
             image_size_px,
             image_from_world_cm: super::image_from_world_cm(&matrix, unit),
-            image: cam.image.clone(),
+            image: None,
         });
     }
-    build_project(name, imported, project_path)
+    let mut project = build_project(name, imported, project_path)?;
+    if let Some(footage) = &footage {
+        for pc in &mut project.cameras {
+            if let Some(frames) = frames_of(&pc.name) {
+                pc.images.frames = Some(frames.pattern.clone());
+                pc.images.first_frame = footage.first;
+            }
+        }
+        project.frame_count = footage.count;
+        project.fps = footage.fps;
+    }
+    Ok(project)
 }
 
 #[cfg(test)]
@@ -203,10 +240,10 @@ mod tests {
         let image = dir.join("front.png");
         image::RgbImage::new(64, 48).save(&image).unwrap();
         let project_path = dir.join("p.json");
-        let cam = |name: &str, m: &Path, image: Option<&Path>| PMatrixCamera {
+        let cam = |name: &str, m: &Path, footage: Option<&Path>| PMatrixCamera {
             name: name.into(),
             matrix: m.to_path_buf(),
-            image: image.map(Path::to_path_buf),
+            footage: footage.map(Path::to_path_buf),
         };
 
         let cams = [cam("front", &matrix, None)];
@@ -250,6 +287,34 @@ mod tests {
             ),
             Err(ImportError::SizeMismatch { .. })
         ));
+        // A folder of numbered frames, as `voxarm new` takes it; matched with another camera's
+        // folder by number (frame 3 only one camera has is left out).
+        for (folder, count) in [("side", 4), ("top", 3)] {
+            std::fs::create_dir_all(dir.join(folder)).unwrap();
+            for n in 1..=count {
+                image::RgbImage::new(32, 24)
+                    .save(dir.join(folder).join(format!("f_{n:03}.png")))
+                    .unwrap();
+            }
+        }
+        let folders = [
+            cam("side", &matrix, Some(&dir.join("side"))),
+            cam("top", &matrix, Some(&dir.join("top"))),
+            cam("front", &matrix, None),
+        ];
+        let project = import(
+            "t",
+            &folders,
+            Some([32, 24]),
+            WorldUnit::Centimetre,
+            &project_path,
+        )
+        .unwrap();
+        assert_eq!(project.frame_count, 3);
+        let images = &project.cameras[0].images;
+        assert_eq!(images.frames.as_deref(), Some("side/f_%03d.png"));
+        assert_eq!(images.first_frame, 1);
+        assert_eq!(project.cameras[2].images.frames, None);
         let twice = [cam("a", &matrix, None), cam("a", &matrix, None)];
         assert!(matches!(
             import(

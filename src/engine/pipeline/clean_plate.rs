@@ -21,7 +21,7 @@ use super::{FramePipeline, PipelineError};
 use crate::engine::carve::CameraMasks;
 use crate::engine::mask::Mask;
 use crate::engine::silhouette::{
-    SilhouetteConfig, SilhouetteCutter, SilhouetteMode, median_background,
+    SilhouetteConfig, SilhouetteCutter, SilhouetteError, SilhouetteMode,
 };
 
 /// Frames sampled over the sequence. The median's noise falls as 1/sqrt(n) and each
@@ -105,10 +105,10 @@ impl FramePipeline {
         }
         let mut backgrounds: Vec<RgbImage> = (0..cams)
             .map(|c| {
-                let usable: Vec<RgbImage> = images.iter().filter_map(|r| r[c].clone()).collect();
-                median_background(&usable).map_err(|source| PipelineError::Silhouette {
+                let usable: Vec<&RgbImage> = images.iter().filter_map(|r| r[c].as_ref()).collect();
+                mode_background(&usable).ok_or_else(|| PipelineError::Silhouette {
                     camera: self.project.cameras[c].name.clone(),
-                    source,
+                    source: SilhouetteError::NoFrames,
                 })
             })
             .collect::<Result<_, _>>()?;
@@ -164,7 +164,7 @@ impl FramePipeline {
             .zip(never_masks)
             .enumerate()
             .map(|(c, (image, never_free_mask))| {
-                let total = (image.width() * image.height()) as f64;
+                let total = f64::from(image.width()) * f64::from(image.height());
                 CameraPlate {
                     camera: self.project.cameras[c].name.clone(),
                     never_free_px: never_free[c],
@@ -263,7 +263,7 @@ fn free_median(
         .zip(never_bytes.par_chunks_mut(w))
         .enumerate()
         .map_init(
-            || vec![Vec::with_capacity(usable.len()); 3],
+            || std::array::from_fn::<Vec<u8>, 3, _>(|_| Vec::with_capacity(usable.len())),
             |values, (y, (row, never))| {
                 let mut fewest = usize::MAX;
                 for x in 0..w {
@@ -299,6 +299,63 @@ fn free_median(
     (image, never, fewest)
 }
 
+/// Two colours closer than this in every channel (8-bit levels) agree: about 3 sigma of a
+/// compressed video's noise on a still background (sigma 2-4 levels).
+const AGREE_LEVELS: i16 = 12;
+
+/// Per pixel, the colour most frames agree on (within [`AGREE_LEVELS`]), averaged over those
+/// frames: the room where it shows in more frames than any one colour of the person does.
+/// Unlike the median it needs no majority: a pixel the person covers in 70 % of the frames
+/// with a moving, changing body still gets the room's colour from the other 30 %, as long as
+/// no single colour of the person holds there longer. `None` without frames or sizes that
+/// differ.
+fn mode_background(frames: &[&RgbImage]) -> Option<RgbImage> {
+    let first = frames.first()?;
+    let (w, h) = first.dimensions();
+    if frames.iter().any(|f| f.dimensions() != (w, h)) {
+        return None;
+    }
+    let (w, h) = (w as usize, h as usize);
+    let raws: Vec<&[u8]> = frames.iter().map(|f| f.as_raw().as_slice()).collect();
+    let mut out = vec![0u8; w * h * 3];
+    out.par_chunks_mut(w * 3).enumerate().for_each_init(
+        || vec![[0i16; 3]; raws.len()],
+        |values, (y, row)| {
+            for x in 0..w {
+                let p = (y * w + x) * 3;
+                for (v, raw) in values.iter_mut().zip(&raws) {
+                    *v = [
+                        i16::from(raw[p]),
+                        i16::from(raw[p + 1]),
+                        i16::from(raw[p + 2]),
+                    ];
+                }
+                let agree = |a: &[i16; 3], b: &[i16; 3]| {
+                    (a[0] - b[0]).abs() <= AGREE_LEVELS
+                        && (a[1] - b[1]).abs() <= AGREE_LEVELS
+                        && (a[2] - b[2]).abs() <= AGREE_LEVELS
+                };
+                let best = values
+                    .iter()
+                    .max_by_key(|a| values.iter().filter(|b| agree(a, b)).count())
+                    .copied()
+                    .unwrap_or_default();
+                let (mut sum, mut n) = ([0i32; 3], 0i32);
+                for v in values.iter().filter(|v| agree(&best, v)) {
+                    for ch in 0..3 {
+                        sum[ch] += i32::from(v[ch]);
+                    }
+                    n += 1;
+                }
+                for ch in 0..3 {
+                    row[x * 3 + ch] = ((sum[ch] + n / 2) / n.max(1)) as u8;
+                }
+            }
+        },
+    );
+    RgbImage::from_raw(w as u32, h as u32, out)
+}
+
 /// The median of a non-empty list (the two middle values averaged, half up).
 fn median_of(v: &mut [u8]) -> u8 {
     v.sort_unstable();
@@ -306,7 +363,7 @@ fn median_of(v: &mut [u8]) -> u8 {
     if n % 2 == 1 {
         v[n / 2]
     } else {
-        ((u16::from(v[n / 2 - 1]) + u16::from(v[n / 2]) + 1) / 2) as u8
+        (u16::from(v[n / 2 - 1]) + u16::from(v[n / 2])).div_ceil(2) as u8
     }
 }
 
@@ -370,6 +427,19 @@ mod tests {
             dilate(&corner, w, h, 2).iter().filter(|&&b| b != 0).count(),
             9
         );
+    }
+
+    #[test]
+    fn the_mode_finds_the_room_where_the_person_covers_most_frames() {
+        // One pixel over 5 frames: the room (100) shows twice, the person three times in
+        // three different colours: the median (150) would be the person, the mode is the room.
+        let frames: Vec<RgbImage> = [100u8, 150, 102, 200, 250]
+            .iter()
+            .map(|&v| RgbImage::from_raw(1, 1, vec![v, v, v]).unwrap())
+            .collect();
+        let refs: Vec<&RgbImage> = frames.iter().collect();
+        let plate = mode_background(&refs).unwrap();
+        assert_eq!(plate.as_raw(), &vec![101, 101, 101]);
     }
 
     #[test]

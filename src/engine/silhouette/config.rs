@@ -6,6 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::SilhouetteError;
+use super::skin_model::SkinModel;
 
 /// Which pixels a silhouette holds.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -20,6 +21,10 @@ pub enum SilhouetteMode {
     /// paper's experiment cuts them (5.2). A skin-coloured patch of the room stays out.
     #[default]
     SkinAndForeground,
+    /// Pixels far from the colour of a plain black, blue or green backdrop, measured on the
+    /// image's border (`super::backdrop`); the difference settings' metric and threshold
+    /// apply, an automatic threshold coming from the border's spread. Needs no background.
+    Backdrop,
 }
 
 impl SilhouetteMode {
@@ -38,6 +43,48 @@ pub enum DistanceMetric {
     Euclidean,
     /// `max(|dr|, |dg|, |db|)`: a change of one channel counts fully.
     MaxChannel,
+    /// The Euclidean distance, minus what a change of light explains (Horprasert, Harwood &
+    /// Davis 1999): a pixel `I` that the Euclidean test calls foreground stays background
+    /// when it is its background colour `B` scaled, `I ~ alpha B`, with the brightness
+    /// distortion `alpha = (I . B) / (B . B)` in `[alpha_low, alpha_high]` ([`ShadowConfig`]:
+    /// darker is a shadow, slightly brighter a highlight) and the chromaticity distortion
+    /// `CD = |I - alpha B|` within the same threshold. A differently coloured object, or one
+    /// much darker or brighter than the background, is still foreground.
+    ShadowAware,
+}
+
+/// The brightness range of [`DistanceMetric::ShadowAware`] that counts as a change of light.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ShadowConfig {
+    /// Darkest shadow, as a fraction of the background's brightness (`alpha >= alpha_low`).
+    pub alpha_low: f64,
+    /// Brightest highlight (`alpha <= alpha_high`).
+    pub alpha_high: f64,
+}
+
+impl Default for ShadowConfig {
+    /// `alpha_low = 0.4`: a cast shadow takes away the direct light and leaves the ambient
+    /// (light scattered by the walls, ceiling and floor), which in a lit room is 30 to 50 %
+    /// of the total (the studio renders 0.38 ambient under its key and fill), so a shadow
+    /// keeps about 0.4 of the surface's brightness or more (softer shadows, several lamps:
+    /// 0.5-0.8). Lower would take a dark grey object in front of a light grey wall for a
+    /// shadow (the method's blind spot: an achromatic object darker than the background by
+    /// a factor above `alpha_low` is lost). `alpha_high = 1.25`: highlights are exposure or
+    /// gain drift and a lamp turned up, a few tens of percent; far brighter, same-chroma
+    /// pixels are mostly a white garment over a grey background, which must stay foreground.
+    /// The chromaticity distortion needs no setting of its own: it is compared with the
+    /// difference threshold ([`Threshold::Auto`] from the measured noise). `CD` is in levels
+    /// and its noise is the part of the sensor noise perpendicular to `B` (2 of the 3
+    /// channels' degrees of freedom, `P(CD > 5.5 s) = exp(-5.5^2 / 2) ~ 3e-7`), the same at
+    /// every brightness; as a chroma angle, the tolerance `t / |I|` widens as the pixel
+    /// darkens, which is the normalisation by brightness the noise asks for.
+    fn default() -> Self {
+        Self {
+            alpha_low: 0.4,
+            alpha_high: 1.25,
+        }
+    }
 }
 
 /// Binarisation threshold of the background difference.
@@ -61,6 +108,8 @@ pub enum Threshold {
 pub struct DifferenceConfig {
     pub metric: DistanceMetric,
     pub threshold: Threshold,
+    /// What counts as a shadow or highlight with [`DistanceMetric::ShadowAware`].
+    pub shadow: ShadowConfig,
 }
 
 impl Default for DifferenceConfig {
@@ -71,6 +120,7 @@ impl Default for DifferenceConfig {
         Self {
             metric: DistanceMetric::Euclidean,
             threshold: Threshold::Auto,
+            shadow: ShadowConfig::default(),
         }
     }
 }
@@ -150,6 +200,9 @@ pub struct SilhouetteConfig {
     pub difference: DifferenceConfig,
     /// Skin key: the narrowed Chai & Ngan YCbCr box (see [`SkinKey::default`]).
     pub skin: SkinKey,
+    /// Which skin test runs: the box of `skin` (the default), or a chroma model learned from
+    /// the recording ([`SkinModel::Gaussian`], [`super::learn_skin_model`]).
+    pub skin_model: SkinModel,
     /// Open + close with radius 1, drop blobs under 50 px (see [`CleanupConfig::default`]).
     pub cleanup: CleanupConfig,
 }
@@ -166,7 +219,11 @@ pub struct SilhouetteOverrides {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub threshold: Option<Threshold>,
     #[serde(skip_serializing_if = "Option::is_none")]
+    pub shadow: Option<ShadowConfig>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub skin: Option<SkinKey>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub skin_model: Option<SkinModel>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cleanup: Option<CleanupConfig>,
 }
@@ -180,8 +237,10 @@ impl SilhouetteConfig {
             difference: DifferenceConfig {
                 metric: overrides.metric.unwrap_or(self.difference.metric),
                 threshold: overrides.threshold.unwrap_or(self.difference.threshold),
+                shadow: overrides.shadow.unwrap_or(self.difference.shadow),
             },
             skin: overrides.skin.unwrap_or(self.skin),
+            skin_model: overrides.skin_model.unwrap_or(self.skin_model),
             cleanup: overrides.cleanup.unwrap_or(self.cleanup),
         }
     }
@@ -196,6 +255,26 @@ impl SilhouetteConfig {
                 format!("{t} levels; give a finite number >= 0, or \"auto\""),
             ));
         }
+        let shadow = &self.difference.shadow;
+        if !(shadow.alpha_low > 0.0 && shadow.alpha_low <= 1.0) {
+            return Err(invalid(
+                "difference.shadow.alpha_low",
+                format!(
+                    "{}; give the darkest shadow as a fraction of the background's brightness, in (0, 1]",
+                    shadow.alpha_low
+                ),
+            ));
+        }
+        if !(shadow.alpha_high >= 1.0 && shadow.alpha_high.is_finite()) {
+            return Err(invalid(
+                "difference.shadow.alpha_high",
+                format!(
+                    "{}; give the brightest highlight as a multiple of the background's brightness, finite and >= 1",
+                    shadow.alpha_high
+                ),
+            ));
+        }
+        self.skin_model.validate()?;
         let k = &self.skin;
         let in_range = |name: &'static str, v: f64| {
             if (0.0..=255.0).contains(&v) {
@@ -222,6 +301,6 @@ impl SilhouetteConfig {
     }
 }
 
-fn invalid(field: &'static str, reason: String) -> SilhouetteError {
+pub(super) fn invalid(field: &'static str, reason: String) -> SilhouetteError {
     SilhouetteError::InvalidConfig { field, reason }
 }

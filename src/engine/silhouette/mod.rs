@@ -1,12 +1,16 @@
 //! Silhouettes: cut the person, or its bare skin, out of each camera image (paper 2.2, 5.2).
 //!
-//! Three modes ([`SilhouetteMode`]): the background difference (per-pixel RGB distance to a
-//! background image above a threshold), a skin-colour key (a YCbCr box), and both combined
+//! Four modes ([`SilhouetteMode`]): the background difference (per-pixel RGB distance to a
+//! background image above a threshold), a skin-colour key (a YCbCr box), both combined
 //! (skin AND foreground), which is how the paper's experiment cuts out the arms against its
-//! blue studio. The background is a background image, or the per-pixel median of frames
+//! blue studio, and the backdrop key (distance to a plain backdrop's colour, measured on the
+//! image border: no background image, [`estimate_backdrop`]). The background is a background image, or the per-pixel median of frames
 //! ([`median_background`]). The threshold defaults to a multiple of the noise measured in
-//! the image itself ([`Threshold::Auto`], [`estimate_noise`]). Raw masks are cleaned by an
-//! opening, a closing and the removal of small blobs ([`CleanupConfig`], [`clean_up`]).
+//! the image itself ([`Threshold::Auto`], [`estimate_noise`]); the shadow-aware distance
+//! ([`DistanceMetric::ShadowAware`]) keeps shadows and highlights out of the foreground.
+//! The skin key is the box or a Gaussian learned from marked pixels of the recording
+//! ([`SkinModel`], [`learn_skin_model`]). Raw masks are cleaned by an opening, a closing and
+//! the removal of small blobs ([`CleanupConfig`], [`clean_up`]).
 //!
 //! Image conventions: pixels, origin top-left, y down; RGB 8-bit; distances and colour
 //! bounds in 8-bit levels. Output [`Mask`]s are one byte per pixel, row-major.
@@ -16,11 +20,14 @@
 //! (radius 1) runs on the mask bytes; the two masks of [`SilhouetteCutter::masks`] are
 //! cleaned in parallel.
 
+mod backdrop;
 mod cleanup;
 mod config;
+mod learn;
 mod median;
 mod noise;
 mod pass;
+mod skin_model;
 #[cfg(test)]
 mod tests;
 
@@ -28,16 +35,26 @@ use image::RgbImage;
 
 use crate::engine::mask::Mask;
 
+pub use backdrop::{
+    BACKDROP_BORDER_PX, BACKDROP_FLOOR_LEVELS, BACKDROP_SPREAD_MULTIPLE_EUCLIDEAN,
+    BACKDROP_SPREAD_MULTIPLE_MAX_CHANNEL, BORDER_STRETCHES, BackdropEstimate, estimate_backdrop,
+};
 pub use cleanup::clean_up;
 pub use config::{
-    CleanupConfig, DifferenceConfig, DistanceMetric, SilhouetteConfig, SilhouetteMode,
-    SilhouetteOverrides, SkinKey, Threshold,
+    CleanupConfig, DifferenceConfig, DistanceMetric, ShadowConfig, SilhouetteConfig,
+    SilhouetteMode, SilhouetteOverrides, SkinKey, Threshold,
+};
+pub use learn::{
+    BACKGROUND_REJECTED_TARGET, DEFAULT_MAX_MAHALANOBIS, LearnedSkin, MIN_SKIN_KEPT,
+    MIN_SKIN_PIXELS, MarkedImage, PixelRect, SkinLearnError, SkinRates, learn_skin_model,
+    learn_skin_model_from, skin_rates,
 };
 pub use median::median_background;
 pub use noise::{
     AUTO_FLOOR_LEVELS, AUTO_SIGMA_MULTIPLE_EUCLIDEAN, AUTO_SIGMA_MULTIPLE_MAX_CHANNEL,
     NOISE_ROW_STEP, NoiseEstimate, estimate_noise,
 };
+pub use skin_model::{GaussianSkin, SkinModel};
 
 use pass::{DiffTest, SkinTest};
 
@@ -105,6 +122,11 @@ pub struct SilhouetteCutter {
     config: SilhouetteConfig,
     background: Option<RgbImage>,
     skin: SkinTest,
+    /// Pixels whose background is unknown (1): never seen free of the person while the
+    /// background was estimated from the sequence (`voxarm background`). The person covered
+    /// them in every frame sampled, so they count as foreground whatever the difference says;
+    /// their skin label comes from the skin key alone.
+    unknown: Option<Vec<u8>>,
 }
 
 impl SilhouetteCutter {
@@ -122,10 +144,51 @@ impl SilhouetteCutter {
             None => {}
         }
         Ok(Self {
-            skin: SkinTest::new(&config.skin),
+            skin: SkinTest::with_model(&config.skin, &config.skin_model),
             config,
             background,
+            unknown: None,
         })
+    }
+
+    /// This cutter with the background's unknown pixels (see the field); a mask of another
+    /// size than the background is an error.
+    pub fn with_unknown(mut self, unknown: Option<&Mask>) -> Result<Self, SilhouetteError> {
+        if let (Some(u), Some(bg)) = (unknown, &self.background)
+            && (u.width() != bg.width() as usize || u.height() != bg.height() as usize)
+        {
+            return Err(SilhouetteError::SizeMismatch {
+                image_px: [u.width() as u32, u.height() as u32],
+                background_px: [bg.width(), bg.height()],
+            });
+        }
+        self.unknown = unknown
+            .filter(|u| u.count() > 0)
+            .map(|u| u.bytes().to_vec());
+        Ok(self)
+    }
+
+    /// Sets the unknown pixels to foreground, and their skin label to the skin key's.
+    fn fill_unknown(&self, image: &RgbImage, fg: &mut [u8], skin: Option<&mut [u8]>) {
+        let Some(unknown) = &self.unknown else {
+            return;
+        };
+        let (w, h) = (image.width() as usize, image.height() as usize);
+        let key = skin
+            .is_some()
+            .then(|| pass::skin(image.as_raw(), w, h, self.skin));
+        for (i, &u) in unknown.iter().enumerate() {
+            if u != 0 {
+                fg[i] = 1;
+            }
+        }
+        if let (Some(skin), Some(key)) = (skin, key) {
+            for ((s, &k), &u) in skin.iter_mut().zip(&key).zip(unknown) {
+                if u != 0 {
+                    *s = k;
+                }
+            }
+        }
     }
 
     pub fn config(&self) -> &SilhouetteConfig {
@@ -137,18 +200,31 @@ impl SilhouetteCutter {
     }
 
     /// The difference threshold (levels) used for this image: the configured one, or for
-    /// [`Threshold::Auto`] the one from this image's noise.
+    /// [`Threshold::Auto`] the one from this image's noise (backdrop mode: from its border's
+    /// spread).
     pub fn threshold_levels(&self, image: &RgbImage) -> Result<f64, SilhouetteError> {
+        if self.config.mode == SilhouetteMode::Backdrop {
+            check_image(image, "frame")?;
+            let d = &self.config.difference;
+            let backdrop = backdrop::backdrop_of(image, d.metric);
+            return Ok(backdrop.threshold_levels(d.threshold, d.metric));
+        }
         let background = self.background_for(image)?;
         Ok(self.threshold_with(image, background))
     }
 
-    /// Foreground and skin masks of an image (needs a background, whatever the mode).
+    /// Foreground and skin masks of an image (needs a background, whatever the mode but the
+    /// backdrop key, whose foreground is its key).
     pub fn masks(&self, image: &RgbImage) -> Result<SilhouetteMasks, SilhouetteError> {
+        if self.config.mode == SilhouetteMode::Backdrop {
+            return self.backdrop_masks(image);
+        }
         let background = self.background_for(image)?;
         let diff = self.diff_test(image, background);
         let (w, h) = (image.width() as usize, image.height() as usize);
-        let (fg, skin) = pass::both(image.as_raw(), background.as_raw(), w, h, diff, self.skin);
+        let (mut fg, mut skin) =
+            pass::both(image.as_raw(), background.as_raw(), w, h, diff, self.skin);
+        self.fill_unknown(image, &mut fg, Some(&mut skin));
         let (fg, mut skin) = rayon::join(|| self.clean(fg, image), || self.clean(skin, image));
         // Both are 0/1 bytes.
         for (s, &f) in skin.iter_mut().zip(&fg) {
@@ -160,8 +236,8 @@ impl SilhouetteCutter {
         })
     }
 
-    /// The cleaned mask of the configured mode: the foreground, the raw skin key, or skin
-    /// AND foreground.
+    /// The cleaned mask of the configured mode: the foreground, the raw skin key, skin AND
+    /// foreground, or the backdrop key.
     pub fn mask(&self, image: &RgbImage) -> Result<Mask, SilhouetteError> {
         let (w, h) = (image.width() as usize, image.height() as usize);
         let bytes = match self.config.mode {
@@ -172,15 +248,50 @@ impl SilhouetteCutter {
             SilhouetteMode::Difference => {
                 let background = self.background_for(image)?;
                 let test = self.diff_test(image, background);
-                pass::difference(image.as_raw(), background.as_raw(), w, h, test)
+                let mut fg = pass::difference(image.as_raw(), background.as_raw(), w, h, test);
+                self.fill_unknown(image, &mut fg, None);
+                fg
             }
             SilhouetteMode::SkinAndForeground => {
                 let background = self.background_for(image)?;
                 let test = self.diff_test(image, background);
-                pass::both(image.as_raw(), background.as_raw(), w, h, test, self.skin).1
+                let (mut fg, mut skin) =
+                    pass::both(image.as_raw(), background.as_raw(), w, h, test, self.skin);
+                self.fill_unknown(image, &mut fg, Some(&mut skin));
+                skin
+            }
+            SilhouetteMode::Backdrop => {
+                check_image(image, "frame")?;
+                self.backdrop_key(image)
             }
         };
         to_mask(image, self.clean(bytes, image))
+    }
+
+    /// The backdrop key of a checked image, raw: foreground where the pixel is far from the
+    /// colour of the image's border.
+    fn backdrop_key(&self, image: &RgbImage) -> Vec<u8> {
+        let d = &self.config.difference;
+        let backdrop = backdrop::backdrop_of(image, d.metric);
+        let levels = backdrop.threshold_levels(d.threshold, d.metric);
+        let test = backdrop::KeyTest::new(backdrop.colour, d.metric, levels);
+        let (w, h) = (image.width() as usize, image.height() as usize);
+        backdrop::key(image.as_raw(), w, h, &test)
+    }
+
+    /// [`Self::masks`] in backdrop mode: the key is the foreground, skin is cut to it.
+    fn backdrop_masks(&self, image: &RgbImage) -> Result<SilhouetteMasks, SilhouetteError> {
+        check_image(image, "frame")?;
+        let (w, h) = (image.width() as usize, image.height() as usize);
+        let (fg, skin) = rayon::join(
+            || self.clean(self.backdrop_key(image), image),
+            || self.clean(pass::skin(image.as_raw(), w, h, self.skin), image),
+        );
+        let skin = skin.iter().zip(&fg).map(|(&s, &f)| s & f).collect();
+        Ok(SilhouetteMasks {
+            foreground: to_mask(image, fg)?,
+            skin: to_mask(image, skin)?,
+        })
     }
 
     fn background_for(&self, image: &RgbImage) -> Result<&RgbImage, SilhouetteError> {
@@ -206,6 +317,7 @@ impl SilhouetteCutter {
             self.config.difference.metric,
             self.threshold_with(image, background),
         )
+        .with_shadow(&self.config.difference.shadow)
     }
 
     fn clean(&self, bytes: Vec<u8>, image: &RgbImage) -> Vec<u8> {

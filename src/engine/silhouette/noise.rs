@@ -55,7 +55,11 @@ impl NoiseEstimate {
     /// The [`super::Threshold::Auto`] threshold (levels) for a metric.
     pub fn auto_threshold_levels(&self, metric: DistanceMetric) -> f64 {
         let multiple = match metric {
-            DistanceMetric::Euclidean => AUTO_SIGMA_MULTIPLE_EUCLIDEAN,
+            // Shadow-aware: the Euclidean test, then the shadow test within the same
+            // threshold (see `ShadowConfig::default`).
+            DistanceMetric::Euclidean | DistanceMetric::ShadowAware => {
+                AUTO_SIGMA_MULTIPLE_EUCLIDEAN
+            }
             DistanceMetric::MaxChannel => AUTO_SIGMA_MULTIPLE_MAX_CHANNEL,
         };
         (multiple * self.sigma_levels).max(AUTO_FLOOR_LEVELS)

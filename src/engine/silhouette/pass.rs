@@ -1,9 +1,11 @@
 //! The per-pixel pass: background difference and skin key in integer arithmetic, parallel
-//! over bands of rows, one byte (0 or 1) out per pixel and mask.
+//! over bands of rows, one byte (0 or 1) out per pixel and mask. The two statistical tests,
+//! the shadow test of [`DistanceMetric::ShadowAware`] and the Gaussian skin model, run in
+//! `f32` on integer inputs (products of 8-bit values are exact in `f32` up to 2^24).
 
 use rayon::prelude::*;
 
-use super::{DistanceMetric, SkinKey};
+use super::{DistanceMetric, ShadowConfig, SkinKey, SkinModel};
 
 /// Rows per parallel task: 30 tasks for 480 rows, enough to balance two to eight cores
 /// while keeping the per-task overhead (~1 us) far below the work (~10 us).
@@ -17,66 +19,212 @@ pub(super) struct DiffTest {
     /// (compared with the squared distance, no square root), `floor(t)` for the max.
     /// Distances are integers, so `d > t` is `d > floor(t)` exactly.
     limit: i32,
+    /// [`DistanceMetric::ShadowAware`]: what a foreground pixel by the Euclidean test may
+    /// still be explained by.
+    light: LightTest,
 }
 
 impl DiffTest {
+    /// The test with the default [`ShadowConfig`] (see [`Self::with_shadow`]).
     pub(super) fn new(metric: DistanceMetric, threshold_levels: f64) -> Self {
         let t = threshold_levels.max(0.0);
         let limit = match metric {
-            DistanceMetric::Euclidean => (t * t).floor(),
+            DistanceMetric::Euclidean | DistanceMetric::ShadowAware => (t * t).floor(),
             DistanceMetric::MaxChannel => t.floor(),
         };
         // 3 * 255^2 is the largest squared distance: clamp there (also handles +inf).
         Self {
             metric,
             limit: limit.min(f64::from(3 * 255 * 255)) as i32,
+            light: LightTest::new(&ShadowConfig::default(), t),
+        }
+    }
+
+    /// This test with the shadow and highlight range of `shadow` (used by
+    /// [`DistanceMetric::ShadowAware`] only).
+    pub(super) fn with_shadow(self, shadow: &ShadowConfig) -> Self {
+        let t = f64::from(self.light.cd2_limit).sqrt();
+        Self {
+            light: LightTest::new(shadow, t),
+            ..self
         }
     }
 }
 
-/// [`SkinKey`] as integer bounds on `256 Y`, `256 (Cb - 128)` and `256 (Cr - 128)`.
-/// With 8-bit inputs these fit 16 bits: `256 Y <= 65 280` (u16) and the chroma terms stay
-/// within +-32 640 at every partial sum (i16), so the block code runs in 16-bit lanes.
+/// Horprasert's brightness and chromaticity distortions of a pixel `I` against its
+/// background `B`, without a division or a square root: with `alpha = I.B / B.B`,
+/// `alpha_low <= alpha` is `I.B >= alpha_low B.B`, and since `|I x B| = |B| CD`,
+/// `CD <= t` is `|I x B|^2 <= t^2 B.B`. The cross product's components are exact integers
+/// in `f32`; the sum of their squares (up to 1.3e10) is rounded by at most 1e-7 relative,
+/// with no cancellation (a sum of squares).
+#[derive(Clone, Copy, Debug)]
+struct LightTest {
+    alpha_low: f32,
+    alpha_high: f32,
+    /// `t^2`, levels^2.
+    cd2_limit: f32,
+}
+
+impl LightTest {
+    fn new(shadow: &ShadowConfig, threshold_levels: f64) -> Self {
+        Self {
+            alpha_low: shadow.alpha_low as f32,
+            alpha_high: shadow.alpha_high as f32,
+            cd2_limit: (threshold_levels * threshold_levels).min(f64::from(f32::MAX)) as f32,
+        }
+    }
+
+    /// `I` is `B` darker (a shadow) or a little brighter (a highlight), same chroma. A black
+    /// background pixel explains nothing (its chroma is undefined).
+    #[inline(always)]
+    fn explains(self, p: &[u8], q: &[u8]) -> bool {
+        let i = [f32::from(p[0]), f32::from(p[1]), f32::from(p[2])];
+        let b = [f32::from(q[0]), f32::from(q[1]), f32::from(q[2])];
+        let bb = b[0] * b[0] + b[1] * b[1] + b[2] * b[2];
+        let ib = i[0] * b[0] + i[1] * b[1] + i[2] * b[2];
+        let cross = [
+            i[1] * b[2] - i[2] * b[1],
+            i[2] * b[0] - i[0] * b[2],
+            i[0] * b[1] - i[1] * b[0],
+        ];
+        let cd2_bb = cross[0] * cross[0] + cross[1] * cross[1] + cross[2] * cross[2];
+        (bb > 0.0)
+            & (ib >= self.alpha_low * bb)
+            & (ib <= self.alpha_high * bb)
+            & (cd2_bb <= self.cd2_limit * bb)
+    }
+}
+
+/// BT.601 full range with 8-bit coefficients (each row of Cb, Cr sums to 0):
+/// `(256 Y, 256 (Cb - 128), 256 (Cr - 128))`. With 8-bit inputs these fit 16 bits:
+/// `256 Y <= 65 280` (u16) and the chroma terms stay within +-32 640 at every partial sum
+/// (i16), so the block code runs in 16-bit lanes.
+#[inline(always)]
+pub(super) fn ycbcr256(r: u8, g: u8, b: u8) -> (u16, i16, i16) {
+    let y = 77 * u16::from(r) + 150 * u16::from(g) + 29 * u16::from(b);
+    let (r, g, b) = (i16::from(r), i16::from(g), i16::from(b));
+    (y, -43 * r - 85 * g + 128 * b, 128 * r - 107 * g - 21 * b)
+}
+
+/// The skin test on the [`ycbcr256`] values: a luma floor and a chroma test.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct SkinTest {
     y256_min: u16,
-    cb256: (i16, i16),
-    cr256: (i16, i16),
+    chroma: ChromaTest,
+}
+
+#[derive(Clone, Copy, Debug)]
+enum ChromaTest {
+    /// [`SkinKey`]'s box as inclusive integer bounds on `256 (Cb - 128)`, `256 (Cr - 128)`.
+    Box {
+        cb256: (i16, i16),
+        cr256: (i16, i16),
+    },
+    /// A [`super::GaussianSkin`] in the same units: `d^2 = a x^2 + 2 b x y + c y^2 <= d2_max`
+    /// with `(x, y)` the chroma minus the mean, both times 256.
+    Gaussian {
+        mean256: [f32; 2],
+        precision: [f32; 3],
+        d2_max: f32,
+    },
 }
 
 impl SkinTest {
+    /// The box of `key`.
     pub(super) fn new(key: &SkinKey) -> Self {
         // Inclusive bounds: v / 256 >= lo is v >= ceil(256 lo), v / 256 <= hi is
         // v <= floor(256 hi), exactly, for integer v. Levels were checked to be in 0..=255.
         let lo = |v: f64| (256.0 * v).ceil().clamp(-32_768.0, 32_767.0) as i16;
         let hi = |v: f64| (256.0 * v).floor().clamp(-32_768.0, 32_767.0) as i16;
         Self {
-            y256_min: (256.0 * key.y_min).ceil().clamp(0.0, 65_535.0) as u16,
-            cb256: (lo(key.cb_min - 128.0), hi(key.cb_max - 128.0)),
-            cr256: (lo(key.cr_min - 128.0), hi(key.cr_max - 128.0)),
+            y256_min: y256(key.y_min),
+            chroma: ChromaTest::Box {
+                cb256: (lo(key.cb_min - 128.0), hi(key.cb_max - 128.0)),
+                cr256: (lo(key.cr_min - 128.0), hi(key.cr_max - 128.0)),
+            },
         }
     }
 
-    /// BT.601 full range with 8-bit coefficients (each row of Cb, Cr sums to 0).
+    /// The test `model` asks for: the box of `key`, or the Gaussian (an unusable covariance,
+    /// which validation refuses, accepts nothing).
+    pub(super) fn with_model(key: &SkinKey, model: &SkinModel) -> Self {
+        let SkinModel::Gaussian(g) = model else {
+            return Self::new(key);
+        };
+        let (precision, d2_max) = match g.precision() {
+            // Chroma in units of 1/256 level: d^2 = (x / 256)^T P (x / 256).
+            Some(p) => (p.map(|v| (v / 65_536.0) as f32), g.max_mahalanobis.powi(2)),
+            None => ([0.0; 3], -1.0),
+        };
+        Self {
+            y256_min: y256(g.y_min),
+            chroma: ChromaTest::Gaussian {
+                mean256: g.mean.map(|m| (256.0 * (m - 128.0)) as f32),
+                precision,
+                d2_max: d2_max as f32,
+            },
+        }
+    }
+
     #[inline(always)]
-    fn is_skin(self, r: u8, g: u8, b: u8) -> bool {
-        let y = 77 * u16::from(r) + 150 * u16::from(g) + 29 * u16::from(b);
-        let (r, g, b) = (i16::from(r), i16::from(g), i16::from(b));
-        let cb = -43 * r - 85 * g + 128 * b;
-        let cr = 128 * r - 107 * g - 21 * b;
-        (y >= self.y256_min)
-            & (cb >= self.cb256.0)
-            & (cb <= self.cb256.1)
-            & (cr >= self.cr256.0)
-            & (cr <= self.cr256.1)
+    pub(super) fn is_skin(self, r: u8, g: u8, b: u8) -> bool {
+        let (y, cb, cr) = ycbcr256(r, g, b);
+        (y >= self.y256_min) & self.chroma.accepts(cb, cr)
     }
 
     #[inline(always)]
     fn block(self, p: &[u8; 3 * BLOCK_PX], out: &mut [u8; BLOCK_PX]) {
-        for (k, o) in out.iter_mut().enumerate() {
-            *o = u8::from(self.is_skin(p[3 * k], p[3 * k + 1], p[3 * k + 2]));
+        // One loop per kind (the test inlined into it), so each vectorises without a
+        // branch inside.
+        let y256_min = self.y256_min;
+        let fill = |out: &mut [u8; BLOCK_PX], chroma: fn(ChromaTest, i16, i16) -> bool| {
+            for (k, o) in out.iter_mut().enumerate() {
+                let (y, cb, cr) = ycbcr256(p[3 * k], p[3 * k + 1], p[3 * k + 2]);
+                *o = u8::from((y >= y256_min) & chroma(self.chroma, cb, cr));
+            }
+        };
+        match self.chroma {
+            ChromaTest::Box { .. } => fill(out, ChromaTest::box_accepts),
+            ChromaTest::Gaussian { .. } => fill(out, ChromaTest::gaussian_accepts),
         }
     }
+}
+
+impl ChromaTest {
+    #[inline(always)]
+    fn accepts(self, cb: i16, cr: i16) -> bool {
+        match self {
+            ChromaTest::Box { .. } => self.box_accepts(cb, cr),
+            ChromaTest::Gaussian { .. } => self.gaussian_accepts(cb, cr),
+        }
+    }
+
+    #[inline(always)]
+    fn box_accepts(self, cb: i16, cr: i16) -> bool {
+        let ChromaTest::Box { cb256, cr256 } = self else {
+            return false;
+        };
+        (cb >= cb256.0) & (cb <= cb256.1) & (cr >= cr256.0) & (cr <= cr256.1)
+    }
+
+    #[inline(always)]
+    fn gaussian_accepts(self, cb: i16, cr: i16) -> bool {
+        let ChromaTest::Gaussian {
+            mean256,
+            precision: [a, b, c],
+            d2_max,
+        } = self
+        else {
+            return false;
+        };
+        let x = f32::from(cb) - mean256[0];
+        let y = f32::from(cr) - mean256[1];
+        a * x * x + 2.0 * b * x * y + c * y * y <= d2_max
+    }
+}
+
+fn y256(y_min: f64) -> u16 {
+    (256.0 * y_min).ceil().clamp(0.0, 65_535.0) as u16
 }
 
 /// Pixels per block of the inner loops: fixed-size arrays let the compiler unroll the RGB
@@ -92,10 +240,13 @@ impl DiffTest {
             p[2].abs_diff(q[2]),
         ];
         let distance = match self.metric {
-            DistanceMetric::Euclidean => d.iter().map(|&v| i32::from(v) * i32::from(v)).sum(),
+            DistanceMetric::Euclidean | DistanceMetric::ShadowAware => {
+                d.iter().map(|&v| i32::from(v) * i32::from(v)).sum()
+            }
             DistanceMetric::MaxChannel => i32::from(d[0].max(d[1]).max(d[2])),
         };
-        u8::from(distance > self.limit)
+        let lit = self.metric == DistanceMetric::ShadowAware && self.light.explains(p, q);
+        u8::from(distance > self.limit && !lit)
     }
 
     /// Foreground bytes of one block; returns their OR (non-zero if any pixel is on).
@@ -103,7 +254,7 @@ impl DiffTest {
     fn block(self, p: &[u8; 3 * BLOCK_PX], q: &[u8; 3 * BLOCK_PX], out: &mut [u8; BLOCK_PX]) -> u8 {
         let mut any = 0;
         match self.metric {
-            DistanceMetric::Euclidean => {
+            DistanceMetric::Euclidean | DistanceMetric::ShadowAware => {
                 // Squares of |d| <= 255 fit u16; the sum of three needs u32.
                 let mut sq = [0u16; 3 * BLOCK_PX];
                 for ((s, &a), &b) in sq.iter_mut().zip(p).zip(q) {
@@ -116,6 +267,17 @@ impl DiffTest {
                         u32::from(sq[3 * k]) + u32::from(sq[3 * k + 1]) + u32::from(sq[3 * k + 2]);
                     *o = u8::from(sum > limit);
                     any |= *o;
+                }
+                if self.metric == DistanceMetric::ShadowAware && any != 0 {
+                    // Only the few pixels the Euclidean test calls foreground.
+                    any = 0;
+                    for (k, o) in out.iter_mut().enumerate() {
+                        let px = 3 * k..3 * k + 3;
+                        if *o != 0 && self.light.explains(&p[px.clone()], &q[px]) {
+                            *o = 0;
+                        }
+                        any |= *o;
+                    }
                 }
             }
             DistanceMetric::MaxChannel => {
@@ -298,8 +460,30 @@ mod tests {
             .iter()
             .map(|&v| v.saturating_add(rng.random_range(0..40)))
             .collect();
-        let key = SkinTest::new(&SkinKey::default());
-        for metric in [DistanceMetric::Euclidean, DistanceMetric::MaxChannel] {
+        // Every fifth pixel is its background in a shadow (0.6 of it, +-1 level), so the
+        // shadow-aware test explains some pixels and not others.
+        for (p, q) in image
+            .chunks_exact_mut(3)
+            .zip(background.chunks_exact(3))
+            .step_by(5)
+        {
+            for (a, &b) in p.iter_mut().zip(q) {
+                *a = (0.6 * f64::from(b) + rng.random_range(-1.0..1.0)).round() as u8;
+            }
+        }
+        let gaussian = SkinModel::Gaussian(super::super::GaussianSkin {
+            mean: [105.0, 152.0],
+            cov: [[30.0, -10.0], [-10.0, 40.0]],
+            max_mahalanobis: 2.5,
+            y_min: 40.0,
+        });
+        let cases = [
+            (DistanceMetric::Euclidean, SkinModel::default()),
+            (DistanceMetric::MaxChannel, SkinModel::default()),
+            (DistanceMetric::ShadowAware, gaussian),
+        ];
+        for (metric, model) in cases {
+            let key = SkinTest::with_model(&SkinKey::default(), &model);
             let diff = DiffTest::new(metric, 20.0);
             let fg_ref: Vec<u8> = image
                 .chunks_exact(3)
@@ -311,6 +495,16 @@ mod tests {
                 .map(|p| u8::from(key.is_skin(p[0], p[1], p[2])))
                 .collect();
             assert!(fg_ref.contains(&0) && fg_ref.contains(&1) && skin_ref.contains(&1));
+            assert!(skin_ref.contains(&0), "{model:?}");
+            if metric == DistanceMetric::ShadowAware {
+                let euclidean = DiffTest::new(DistanceMetric::Euclidean, 20.0);
+                let explained = image
+                    .chunks_exact(3)
+                    .zip(background.chunks_exact(3))
+                    .filter(|(p, q)| euclidean.pixel(p, q) == 1 && diff.pixel(p, q) == 0)
+                    .count();
+                assert!(explained > 0);
+            }
             assert_eq!(difference(&image, &background, w, h, diff), fg_ref);
             assert_eq!(skin(&image, w, h, key), skin_ref);
             let (fg, both_skin) = both(&image, &background, w, h, diff, key);

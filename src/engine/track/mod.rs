@@ -258,11 +258,15 @@ pub fn track(
 }
 
 /// Whether the hull holds the whole person, so the torso can be fitted: an occlusion-aware
-/// carve, or silhouettes of the whole person. A skin-only carve (the paper's experiment)
-/// holds the arms and head alone; the torso then keeps its initial placement.
+/// carve, or silhouettes of the whole person (background difference, backdrop key). A
+/// skin-only carve (the paper's experiment) holds the arms and head alone; the torso then
+/// keeps its initial placement.
 pub fn torso_observable(project: &Project) -> bool {
     project.carve.volume == ArmVolume::OcclusionAware
-        || project.silhouette.mode == SilhouetteMode::Difference
+        || matches!(
+            project.silhouette.mode,
+            SilhouetteMode::Difference | SilhouetteMode::Backdrop
+        )
 }
 
 /// Frame rate assumed when the project names none (the paper's era of video).

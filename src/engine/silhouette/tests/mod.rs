@@ -395,6 +395,7 @@ fn config_round_trips_and_rejects_unknown_fields() {
         difference: DifferenceConfig {
             metric: DistanceMetric::MaxChannel,
             threshold: Threshold::Levels(12.5),
+            ..DifferenceConfig::default()
         },
         ..SilhouetteConfig::default()
     };
@@ -432,3 +433,5 @@ fn config_round_trips_and_rejects_unknown_fields() {
 }
 
 mod demo;
+mod shadow;
+mod unknown;
