@@ -35,4 +35,5 @@ pub mod silhouette;
 pub mod studio;
 pub mod target;
 pub mod track;
+pub mod union_find;
 pub mod voxel;

@@ -14,6 +14,7 @@
 use glam::DVec3;
 
 use super::Hull;
+use crate::engine::union_find::{find, union};
 use crate::engine::voxel::VoxelSet;
 
 /// Gaps up to about this size join two parts of the hull: a crack across a forearm in one
@@ -160,22 +161,6 @@ const HALF_NEIGHBOURS: [(isize, isize, isize); 13] = [
     (0, 1, 1),
     (1, 1, 1),
 ];
-
-fn find(parent: &mut [u32], mut i: u32) -> u32 {
-    while parent[i as usize] != i {
-        let up = parent[parent[i as usize] as usize];
-        parent[i as usize] = up;
-        i = up;
-    }
-    i
-}
-
-fn union(parent: &mut [u32], a: u32, b: u32) {
-    let (ra, rb) = (find(parent, a), find(parent, b));
-    if ra != rb {
-        parent[ra.max(rb) as usize] = ra.min(rb);
-    }
-}
 
 #[cfg(test)]
 mod tests {

@@ -20,6 +20,7 @@ use imageproc::morphology::{close_mut, open_mut};
 
 use super::CleanupConfig;
 use crate::engine::mask::Mask;
+use crate::engine::union_find::{find, union};
 
 /// Cleans a mask (see the module doc).
 pub fn clean_up(mask: &Mask, config: &CleanupConfig) -> Mask {
@@ -182,25 +183,6 @@ fn drop_small_blobs(bytes: &mut [u8], w: usize, h: usize, min_area_px: u32) {
             let start = run.y as usize * w;
             bytes[start + run.x0 as usize..start + run.x1 as usize].fill(0);
         }
-    }
-}
-
-fn find(parent: &mut [u32], mut i: u32) -> u32 {
-    while parent[i as usize] != i {
-        // Path halving.
-        let grand = parent[parent[i as usize] as usize];
-        parent[i as usize] = grand;
-        i = grand;
-    }
-    i
-}
-
-fn union(parent: &mut [u32], a: u32, b: u32) {
-    let (ra, rb) = (find(parent, a), find(parent, b));
-    if ra != rb {
-        // The older (smaller) index becomes the root: roots stay stable as rows are added.
-        let (lo, hi) = (ra.min(rb), ra.max(rb));
-        parent[hi as usize] = lo;
     }
 }
 
