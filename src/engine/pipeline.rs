@@ -165,13 +165,23 @@ pub fn load_rgb_region(
     size: [u32; 2],
     region: Option<[u32; 4]>,
 ) -> Result<RgbImage, PipelineError> {
-    let img = image::open(path).map_err(|e| PipelineError::Image {
+    load_with_alpha(path, camera, size, region).map(|(rgb, _)| rgb)
+}
+
+/// [`load_rgb_region`], and the pixels that are transparent (alpha 0) when the file has an
+/// alpha channel: where `voxarm background` never saw the scene free of the person.
+fn load_with_alpha(
+    path: &Path,
+    camera: &str,
+    size: [u32; 2],
+    region: Option<[u32; 4]>,
+) -> Result<(RgbImage, Option<Mask>), PipelineError> {
+    let mut img = image::open(path).map_err(|e| PipelineError::Image {
         path: path.to_path_buf(),
         message: e.to_string(),
     })?;
-    let mut rgb = img.to_rgb8();
     if let Some([x, y, w, h]) = region {
-        let (full_w, full_h) = rgb.dimensions();
+        let (full_w, full_h) = (img.width(), img.height());
         if u64::from(x) + u64::from(w) > u64::from(full_w)
             || u64::from(y) + u64::from(h) > u64::from(full_h)
         {
@@ -183,19 +193,26 @@ pub fn load_rgb_region(
                 got_h: full_h,
             });
         }
-        rgb = image::imageops::crop_imm(&rgb, x, y, w, h).to_image();
+        img = img.crop_imm(x, y, w, h);
     }
-    if rgb.dimensions() != (size[0], size[1]) {
+    if (img.width(), img.height()) != (size[0], size[1]) {
         return Err(PipelineError::ImageSize {
             path: path.to_path_buf(),
             camera: camera.to_string(),
-            got_w: rgb.width(),
-            got_h: rgb.height(),
+            got_w: img.width(),
+            got_h: img.height(),
             want_w: size[0],
             want_h: size[1],
         });
     }
-    Ok(rgb)
+    let transparent = img.color().has_alpha().then(|| {
+        let rgba = img.to_rgba8();
+        let w = rgba.width() as usize;
+        Mask::from_fn(w, rgba.height() as usize, |x, y| {
+            rgba.get_pixel(x as u32, y as u32)[3] == 0
+        })
+    });
+    Ok((img.to_rgb8(), transparent))
 }
 
 impl FramePipeline {
@@ -255,55 +272,32 @@ impl FramePipeline {
     fn cutter(&self, c: usize) -> Result<SilhouetteCutter, PipelineError> {
         let cam = &self.project.cameras[c];
         let config = self.project.silhouette.with_overrides(&cam.silhouette);
-        let background = match load_camera_image(&self.project_path, cam, CameraImage::Background)?
-        {
-            Some(image) => Some(image),
+        let stored = camera_image_path(&self.project_path, &cam.images, CameraImage::Background);
+        let (background, unknown) = match stored {
+            Some(path) => {
+                let (image, unknown) =
+                    load_with_alpha(&path, &cam.name, cam.image_size_px, cam.images.region_px)?;
+                (Some(image), unknown)
+            }
             None if config.mode.needs_background()
                 || self.project.carve.volume == ArmVolume::OcclusionAware =>
             {
                 let frames = self.median_frames(c)?;
-                Some(
+                let median =
                     median_background(&frames).map_err(|source| PipelineError::Silhouette {
                         camera: cam.name.clone(),
                         source,
-                    })?,
-                )
+                    })?;
+                (Some(median), None)
             }
-            None => None,
+            None => (None, None),
         };
-        let unknown = self.background_unknown(cam)?;
         SilhouetteCutter::new(config, background)
             .and_then(|cutter| cutter.with_unknown(unknown.as_ref()))
             .map_err(|source| PipelineError::Silhouette {
                 camera: cam.name.clone(),
                 source,
             })
-    }
-
-    /// The pixels of a camera's background image that are transparent (alpha 0): where
-    /// `voxarm background` never saw the scene free of the person. `None` without a
-    /// background image or an alpha channel.
-    fn background_unknown(&self, cam: &ProjectCamera) -> Result<Option<Mask>, PipelineError> {
-        let Some(path) =
-            camera_image_path(&self.project_path, &cam.images, CameraImage::Background)
-        else {
-            return Ok(None);
-        };
-        let img = image::open(&path).map_err(|e| PipelineError::Image {
-            path: path.clone(),
-            message: e.to_string(),
-        })?;
-        if !img.color().has_alpha() {
-            return Ok(None);
-        }
-        let mut rgba = img.to_rgba8();
-        if let Some([x, y, w, h]) = cam.images.region_px {
-            rgba = image::imageops::crop_imm(&rgba, x, y, w, h).to_image();
-        }
-        let (w, h) = (rgba.width() as usize, rgba.height() as usize);
-        Ok(Some(Mask::from_fn(w, h, |x, y| {
-            rgba.get_pixel(x as u32, y as u32)[3] == 0
-        })))
     }
 
     /// The frames of camera `c` its median background is made of: [`MEDIAN_BACKGROUND_FRAMES`]

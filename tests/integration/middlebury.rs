@@ -63,18 +63,15 @@ const TEMPLE: DataSet = DataSet {
 /// The data set's folder; `None` (the test skips) when it is absent, a failure instead with
 /// `REQUIRE_DATA_TESTS=1` (CI).
 fn data_dir(set: &DataSet) -> Option<PathBuf> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
-    let dir = root.join("middlebury").join(set.folder);
-    if dir.is_dir() {
-        return Some(dir);
-    }
+    let dir = crate::identifiability::shared_data()?
+        .join("middlebury")
+        .join(set.folder);
     assert!(
-        std::env::var("REQUIRE_DATA_TESTS").as_deref() != Ok("1"),
-        "REQUIRE_DATA_TESTS=1 but {} is absent",
+        dir.is_dir(),
+        "{} is absent from the shared data",
         dir.display()
     );
-    println!("SKIPPED: {} absent", dir.display());
-    None
+    Some(dir)
 }
 
 /// One side of the box: axis 0..3, `max` false for the minimum side.
