@@ -13,7 +13,7 @@
 //! in [`super::score`]): without it a torso that sinks into the legs and a correct one fill
 //! the hull equally well, since both lie wholly inside it.
 
-use glam::DVec3;
+use glam::{DMat3, DVec3};
 use serde::{Deserialize, Serialize};
 
 /// Whether the tracker follows the torso or keeps the first frame's placement (the paper's
@@ -133,9 +133,10 @@ impl Default for BodyShape {
     /// An average adult (head top 75 cm above the waist, shoulders at 46): trunk 27 x 17 cm
     /// from 5 cm under the waist to 8 cm under the shoulders (the arms' roots stay free), a
     /// 10 cm thick shoulder girdle 28 cm wide (the joints are 38 cm apart),
-    /// neck 9 cm across, head 17 x 13.6 x 17 cm. Shell 4 cm off the head (the real head's
-    /// 3 cm beyond the model plus a voxel), 6 cm thick: several voxels, so noise does not
-    /// decide it.
+    /// neck 9 cm across, head 17 x 13.6 x 17 cm. Shell 6 cm off the head: a 23 cm head
+    /// reaches 3 cm above the model's top, hair 1.5 cm more, the hull a voxel beyond that
+    /// (with 4 cm the hair of an upright head already touched it and pushed the torso up
+    /// 1 to 2 cm); 6 cm thick: several voxels, so noise does not decide it.
     fn default() -> Self {
         Self {
             trunk: BodyCylinder {
@@ -162,7 +163,7 @@ impl Default for BodyShape {
                 z_cm: [55.0, 72.0],
                 across: false,
             },
-            shell_gap_cm: 4.0,
+            shell_gap_cm: 6.0,
             shell_thickness_cm: 6.0,
         }
     }
@@ -203,17 +204,43 @@ impl BodyShape {
         Ok(())
     }
 
-    /// Samples of the trunk, neck and head (torso frame).
-    pub fn samples(&self, spacing_cm: f64) -> Vec<DVec3> {
+    /// Samples of the trunk and the shoulder girdle (torso frame).
+    pub fn trunk_samples(&self, spacing_cm: f64) -> Vec<DVec3> {
         let mut out = self.trunk.samples(spacing_cm);
         out.extend(self.shoulders.samples(spacing_cm));
-        out.extend(self.neck.samples(spacing_cm));
+        out
+    }
+
+    /// Samples of the neck and head, upright (torso frame; [`Self::tilted`] tips them).
+    pub fn head_samples(&self, spacing_cm: f64) -> Vec<DVec3> {
+        let mut out = self.neck.samples(spacing_cm);
         out.extend(self.head.samples(spacing_cm));
         out
     }
 
+    /// Samples of the whole body upright: [`Self::trunk_samples`] then
+    /// [`Self::head_samples`].
+    pub fn samples(&self, spacing_cm: f64) -> Vec<DVec3> {
+        let mut out = self.trunk_samples(spacing_cm);
+        out.extend(self.head_samples(spacing_cm));
+        out
+    }
+
+    /// The point the neck and head tilt about: the centre of the neck's base (torso frame).
+    pub fn head_pivot(&self) -> DVec3 {
+        let n = &self.neck;
+        DVec3::new(n.center_xy_cm[0], n.center_xy_cm[1], n.z_cm[0])
+    }
+
+    /// A point of the upright neck or head where `head_rotation` (in the torso frame, about
+    /// [`Self::head_pivot`]) puts it.
+    pub fn tilted(&self, point: DVec3, head_rotation: &DMat3) -> DVec3 {
+        let pivot = self.head_pivot();
+        pivot + *head_rotation * (point - pivot)
+    }
+
     /// Samples of the shell around the head: a cap above it and a ring around its upper
-    /// part (torso frame).
+    /// part (torso frame, upright: it tilts with the head).
     pub fn shell_samples(&self, spacing_cm: f64) -> Vec<DVec3> {
         let h = &self.head;
         let [cx, cy] = h.center_xy_cm;
@@ -237,11 +264,15 @@ impl BodyShape {
     }
 
     /// Whether a point of the torso frame lies in the trunk, neck or head grown by
-    /// `margin_cm` (the voxels a torso explains).
-    pub fn contains(&self, p: DVec3, margin_cm: f64) -> bool {
-        [&self.trunk, &self.shoulders, &self.neck, &self.head]
-            .iter()
-            .any(|c| c.contains(p, margin_cm))
+    /// `margin_cm` (the voxels a torso explains), the neck and head tipped by
+    /// `head_rotation` ([`crate::engine::pose::TorsoPlacement::head_rotation`]).
+    pub fn contains(&self, p: DVec3, margin_cm: f64, head_rotation: &DMat3) -> bool {
+        if self.trunk.contains(p, margin_cm) || self.shoulders.contains(p, margin_cm) {
+            return true;
+        }
+        let pivot = self.head_pivot();
+        let upright = pivot + head_rotation.transpose() * (p - pivot);
+        self.neck.contains(upright, margin_cm) || self.head.contains(upright, margin_cm)
     }
 
     /// The head's centre in the torso frame.
@@ -276,7 +307,22 @@ mod tests {
         assert!(shell.len() > 200, "{}", shell.len());
         // Every shell point is at least the gap away from the head.
         let margin = 0.9 * b.shell_gap_cm;
-        assert!(shell.iter().all(|&p| !b.contains(p, margin)));
+        assert!(
+            shell
+                .iter()
+                .all(|&p| !b.contains(p, margin, &DMat3::IDENTITY))
+        );
+    }
+
+    #[test]
+    fn a_tilted_head_contains_its_own_samples_and_leaves_its_old_place() {
+        let b = BodyShape::default();
+        let tilt = DMat3::from_rotation_y(40f64.to_radians());
+        let top = b.head_center_in_torso();
+        assert!(b.contains(b.tilted(top, &tilt), 0.0, &tilt));
+        assert!(!b.contains(top, 0.0, &tilt));
+        // Looking down moves the head's centre forward by more than its half depth.
+        assert!(b.tilted(top, &tilt).x - top.x > b.head.radii_cm[0]);
     }
 
     #[test]

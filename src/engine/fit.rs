@@ -32,8 +32,8 @@ pub mod chest;
 pub mod global;
 mod torso;
 
-pub use torso::fit_torso;
 use torso::refine_torso_with_arms;
+pub use torso::{fit_head, fit_torso};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -352,13 +352,14 @@ pub fn fit_with(
             params[side.offset()..side.offset() + 4].copy_from_slice(&arm);
         }
     }
-    evaluate(
+    evaluate_with(
         scorer,
         &BodyPose {
             placement: base.placement,
             params_deg: params,
         },
         config,
+        torso_explained,
     )
 }
 
@@ -366,6 +367,17 @@ pub fn fit_with(
 pub fn evaluate(scorer: &FrameScorer<'_>, pose: &BodyPose, config: &FitConfig) -> FitResult {
     let explained =
         (config.criterion == Criterion::TwoSided).then(|| scorer.torso_explained(&pose.placement));
+    evaluate_with(scorer, pose, config, explained)
+}
+
+/// [`evaluate`] with the torso's voxels at the pose's placement already rasterised
+/// ([`FrameScorer::torso_explained`], two-sided criterion only).
+fn evaluate_with(
+    scorer: &FrameScorer<'_>,
+    pose: &BodyPose,
+    config: &FitConfig,
+    explained: Option<VoxelSet>,
+) -> FitResult {
     let ratios = scorer.ratios(&pose.placement, &pose.params_deg);
     let (mut m, mut n) = (0.0, 0.0);
     for part in Part::ALL {

@@ -110,12 +110,15 @@ pub struct ArmModel {
     /// The torso's lean limits.
     #[serde(default)]
     pub lean_limits_deg: LeanLimits,
+    /// The head's tilt on the neck (forward, sideways; [`TorsoPlacement::head_tilt_deg`]).
+    #[serde(default = "LeanLimits::head")]
+    pub head_limits_deg: LeanLimits,
     /// Where each number comes from (free text per key; the file's comments).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub sources: BTreeMap<String, String>,
 }
 
-/// Limits of the torso's lean (degrees), `[min, max]` each.
+/// Limits of the torso's lean, or of the head's tilt on it (degrees), `[min, max]` each.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LeanLimits {
@@ -131,6 +134,17 @@ impl Default for LeanLimits {
         Self {
             forward: [-30.0, 90.0],
             side: [-40.0, 40.0],
+        }
+    }
+}
+
+impl LeanLimits {
+    /// The head on the trunk: cervical flexion, extension and lateral flexion 45 each
+    /// (AAOS normal ranges).
+    pub fn head() -> Self {
+        Self {
+            forward: [-45.0, 45.0],
+            side: [-45.0, 45.0],
         }
     }
 }
@@ -245,6 +259,8 @@ impl ArmModel {
             ("elbow", l.elbow),
             ("torso lean forward", self.lean_limits_deg.forward),
             ("torso lean side", self.lean_limits_deg.side),
+            ("head tilt forward", self.head_limits_deg.forward),
+            ("head tilt side", self.head_limits_deg.side),
         ] {
             if !(min.is_finite() && max.is_finite() && min <= max) {
                 return Err(ModelError::BadLimits { joint, min, max });
@@ -282,6 +298,10 @@ impl ArmModel {
         let l = &self.lean_limits_deg;
         placement.lean_forward_deg = placement.lean_forward_deg.clamp(l.forward[0], l.forward[1]);
         placement.lean_side_deg = placement.lean_side_deg.clamp(l.side[0], l.side[1]);
+        let h = &self.head_limits_deg;
+        let [f, s] = &mut placement.head_tilt_deg;
+        *f = f.clamp(h.forward[0], h.forward[1]);
+        *s = s.clamp(h.side[0], h.side[1]);
     }
 
     pub fn length_cm(&self, part: Part) -> f64 {

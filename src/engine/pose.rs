@@ -165,6 +165,11 @@ pub const TORSO_PARAM_COUNT: usize = 6;
 /// `shoulder_offset_cm` moves each shoulder (left, right) in the torso frame away from the
 /// skeleton's rest position, as the clavicles do (x forward = protraction, z = elevation); the
 /// studio fills it from mocap, the paper's rigid torso keeps it 0.
+/// `head_tilt_deg` (forward, sideways) tips the neck and head about the neck's base
+/// (`head_from_torso = Ry(forward) * Rx(-sideways)`, [`Self::head_rotation`]): a head that
+/// looks down or cocks aside moves 5 to 13 cm from its rest place in real motion, and a
+/// rigid head then drags the whole torso after it. The fit finds it each frame from the
+/// head's voxels; it is carried from frame to frame, not filtered.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TorsoPlacement {
@@ -176,6 +181,22 @@ pub struct TorsoPlacement {
     pub lean_side_deg: f64,
     #[serde(default)]
     pub shoulder_offset_cm: [[f64; 3]; 2],
+    #[serde(default, skip_serializing_if = "is_upright")]
+    pub head_tilt_deg: [f64; 2],
+}
+
+fn is_upright(tilt: &[f64; 2]) -> bool {
+    *tilt == [0.0; 2]
+}
+
+/// The head tilt (forward, sideways, degrees) whose rotation takes the torso's up axis to
+/// `dir` (torso frame): the inverse of [`TorsoPlacement::head_rotation`] applied to Z.
+pub fn head_tilt_towards(dir: DVec3) -> [f64; 2] {
+    let d = dir.try_normalize().unwrap_or(DVec3::Z);
+    [
+        d.x.atan2(d.z).to_degrees(),
+        d.y.clamp(-1.0, 1.0).asin().to_degrees(),
+    ]
 }
 
 impl TorsoPlacement {
@@ -219,8 +240,14 @@ impl TorsoPlacement {
             yaw_deg: p[3],
             lean_forward_deg: p[4],
             lean_side_deg: p[5],
-            shoulder_offset_cm: self.shoulder_offset_cm,
+            ..*self
         }
+    }
+
+    /// The head's rotation in the torso frame about the neck's base (see the type's docs).
+    pub fn head_rotation(&self) -> DMat3 {
+        let [forward, side] = self.head_tilt_deg;
+        DMat3::from_rotation_y(forward.to_radians()) * DMat3::from_rotation_x(-side.to_radians())
     }
 
     /// The placement whose rotation is `world_from_torso` (yaw, forward and sideways lean as
@@ -237,7 +264,7 @@ impl TorsoPlacement {
             yaw_deg: yaw + 360.0 * ((previous_yaw_deg - yaw) / 360.0).round(),
             lean_forward_deg: y.to_degrees(),
             lean_side_deg: -x.to_degrees(),
-            shoulder_offset_cm: [[0.0; 3]; 2],
+            ..Self::default()
         }
     }
 
@@ -426,7 +453,7 @@ mod tests {
             yaw_deg: 400.0,
             lean_forward_deg: 25.0,
             lean_side_deg: -15.0,
-            shoulder_offset_cm: [[0.0; 3]; 2],
+            ..TorsoPlacement::default()
         };
         let back =
             TorsoPlacement::from_rotation(p.position_cm, p.world_from_torso_rotation(), 390.0);
@@ -434,6 +461,30 @@ mod tests {
         assert_relative_eq!(back.lean_forward_deg, 25.0, epsilon = 1e-9);
         assert_relative_eq!(back.lean_side_deg, -15.0, epsilon = 1e-9);
         assert_eq!(p.with_params(&p.params()), p);
+    }
+
+    #[test]
+    fn head_tilt_round_trips_through_its_direction() {
+        for tilt in [[0.0, 0.0], [30.0, 0.0], [-20.0, 15.0], [45.0, -30.0]] {
+            let p = TorsoPlacement {
+                head_tilt_deg: tilt,
+                ..TorsoPlacement::default()
+            };
+            let back = head_tilt_towards(p.head_rotation() * DVec3::Z);
+            assert_relative_eq!(back[0], tilt[0], epsilon = 1e-9);
+            assert_relative_eq!(back[1], tilt[1], epsilon = 1e-9);
+        }
+        // Forward tips the head's up axis to the torso's front (+X), sideways to its left.
+        let tipped = |t: [f64; 2]| {
+            TorsoPlacement {
+                head_tilt_deg: t,
+                ..TorsoPlacement::default()
+            }
+            .head_rotation()
+                * DVec3::Z
+        };
+        assert!(tipped([30.0, 0.0]).x > 0.49);
+        assert!(tipped([0.0, 30.0]).y > 0.49);
     }
 
     #[test]
@@ -445,6 +496,7 @@ mod tests {
             lean_forward_deg: 20.0,
             lean_side_deg: -10.0,
             shoulder_offset_cm: [[1.0, 0.0, 2.0], [-1.0, 0.0, 1.0]],
+            head_tilt_deg: [0.0; 2],
         };
         let params = [40.0, 20.0, 10.0, 80.0, 100.0, 5.0, -20.0, 30.0];
         for side in Side::BOTH {

@@ -10,9 +10,10 @@
 //! - `two_sided` (default): the model must lie in the hull *and* explain it,
 //!   `E = miss_weight * |M \ H| + |H \ M|` over the region the model is responsible for,
 //!   evaluated part by part:
-//!   - torso (trunk, neck, head): +1 per sample in the hull, `-miss_weight` per sample outside
-//!     it, `-shell_weight` per sample of the head's shell ([`super::body`]) that is in the
-//!     hull (voxels a correct head would leave unexplained above and around it);
+//!   - torso (trunk, neck, head; the neck and head tipped by the placement's head tilt):
+//!     +1 per sample in the hull, `-miss_weight` per sample outside it, `-shell_weight` per
+//!     sample of the head's shell ([`super::body`], tipped with the head) that is in the hull
+//!     (voxels a correct head would leave unexplained above and around it);
 //!   - arms: +1 per sample in an *unexplained* target voxel (skin in occlusion-aware carving,
 //!     else any carved voxel) — one that the torso (grown by [`EXPLAINED_MARGIN_CM`]) and the
 //!     other arm do not already account for — and `-miss_weight` per sample outside the hull.
@@ -28,7 +29,7 @@
 //! [`MIN_INSIDE_SHARE`] of its samples inside the grid cannot be judged and counts as
 //! unmatched.
 
-use glam::DVec3;
+use glam::{DMat3, DVec3};
 use serde::{Deserialize, Serialize};
 
 use super::model::{ArmModel, Part, PartPose};
@@ -168,7 +169,10 @@ pub struct FrameScorer<'a> {
     /// The hull eroded once and twice (6-neighbourhood).
     eroded: [VoxelSet; 2],
     arms: [Lattices; 4],
-    body: Lattices,
+    /// Trunk and shoulder girdle; neck and head (upright, tipped by the placement's head
+    /// tilt); the head's shell (tipped with it).
+    trunk: Lattices,
+    head: Lattices,
     shell: Lattices,
 }
 
@@ -184,26 +188,22 @@ impl<'a> FrameScorer<'a> {
         // The torso is large and smooth: its coarse lattice is also its fine one beyond
         // 1 cm voxels (the body's spacing never goes under a voxel or over 2 cm).
         let body_spacing = (2.0 * s).min(2.0).max(s);
-        let body = Lattices {
-            fine: model.body.samples(s.max(1.0)),
-            coarse: model.body.samples(body_spacing),
+        let trunk = Lattices {
+            fine: model.body.trunk_samples(s.max(1.0)),
+            coarse: model.body.trunk_samples(body_spacing),
+        };
+        let head = Lattices {
+            fine: model.body.head_samples(s.max(1.0)),
+            coarse: model.body.head_samples(body_spacing),
         };
         let shell = Lattices {
             fine: model.body.shell_samples(s.max(1.0)),
             coarse: model.body.shell_samples(body_spacing),
         };
         let occupied: Vec<u32> = hull.indices().map(|i| i as u32).collect();
-        let once = erode(&grid, hull, &occupied);
-        let inner: Vec<u32> = occupied
-            .iter()
-            .copied()
-            .filter(|&v| once.contains(v as usize))
-            .collect();
-        let twice = erode(&grid, &once, &inner);
-        let centres = occupied
-            .iter()
-            .map(|&v| grid.center_of_index(v as usize))
-            .collect();
+        let once = hull.eroded(grid.dims);
+        let twice = once.eroded(grid.dims);
+        let centres = grid.centers_of_sorted(&occupied);
         Self {
             model,
             grid,
@@ -214,7 +214,8 @@ impl<'a> FrameScorer<'a> {
             centres,
             eroded: [once, twice],
             arms,
-            body,
+            trunk,
+            head,
             shell,
         }
     }
@@ -301,7 +302,19 @@ impl<'a> FrameScorer<'a> {
     /// The two-sided score of the torso (trunk, neck, head and the head's shell) per body
     /// sample.
     pub fn torso_score(&self, placement: &TorsoPlacement, coarse: bool) -> f64 {
-        let c = self.torso_counts(placement, coarse);
+        self.body_score(&self.torso_counts(placement, coarse))
+    }
+
+    /// The two-sided score of the neck and head (and the head's shell) alone, per sample:
+    /// what the head's tilt changes.
+    pub fn head_score(&self, placement: &TorsoPlacement, coarse: bool) -> f64 {
+        let (o, r) = self.head_frame(placement);
+        let mut c = self.lattice_counts(self.head.get(coarse), o, r);
+        c.shell = self.shell_hits(placement, coarse);
+        self.body_score(&c)
+    }
+
+    fn body_score(&self, c: &TorsoCounts) -> f64 {
         if c.body == 0 {
             return 0.0;
         }
@@ -315,12 +328,34 @@ impl<'a> FrameScorer<'a> {
     pub fn torso_counts(&self, placement: &TorsoPlacement, coarse: bool) -> TorsoCounts {
         let r = placement.world_from_torso_rotation();
         let o = DVec3::from(placement.position_cm);
-        let body = self.body.get(coarse);
+        let mut c = self.lattice_counts(self.trunk.get(coarse), o, r);
+        let (oh, rh) = self.head_frame(placement);
+        let h = self.lattice_counts(self.head.get(coarse), oh, rh);
+        c.body += h.body;
+        c.hit += h.hit;
+        c.miss += h.miss;
+        c.depth += h.depth;
+        c.shell = self.shell_hits(placement, coarse);
+        c
+    }
+
+    /// Where the upright head's samples go: `world = o + r * sample`.
+    fn head_frame(&self, placement: &TorsoPlacement) -> (DVec3, DMat3) {
+        let r = placement.world_from_torso_rotation();
+        let rh = r * placement.head_rotation();
+        let pivot = self.model.body.head_pivot();
+        (
+            DVec3::from(placement.position_cm) + r * pivot - rh * pivot,
+            rh,
+        )
+    }
+
+    fn lattice_counts(&self, samples: &[DVec3], o: DVec3, r: DMat3) -> TorsoCounts {
         let mut c = TorsoCounts {
-            body: body.len(),
+            body: samples.len(),
             ..TorsoCounts::default()
         };
-        for &local in body {
+        for &local in samples {
             if let Some(v) = self.voxel(o + r * local) {
                 if self.hull.contains(v) {
                     c.hit += 1;
@@ -332,22 +367,26 @@ impl<'a> FrameScorer<'a> {
                 }
             }
         }
-        c.shell = self
-            .shell
+        c
+    }
+
+    fn shell_hits(&self, placement: &TorsoPlacement, coarse: bool) -> usize {
+        let (o, r) = self.head_frame(placement);
+        self.shell
             .get(coarse)
             .iter()
             .filter(|&&local| {
                 self.voxel(o + r * local)
                     .is_some_and(|v| self.hull.contains(v))
             })
-            .count();
-        c
+            .count()
     }
 
     /// The hull voxels the torso at `placement` accounts for (its parts grown by
     /// [`EXPLAINED_MARGIN_CM`]).
     pub fn torso_explained(&self, placement: &TorsoPlacement) -> VoxelSet {
         let r_inv = placement.world_from_torso_rotation().transpose();
+        let head = placement.head_rotation();
         let o = DVec3::from(placement.position_cm);
         let mut set = VoxelSet::new(self.hull.len());
         // Below the trunk (the legs, most of a standing person's hull) nothing is the
@@ -359,7 +398,11 @@ impl<'a> FrameScorer<'a> {
             if d.dot(up) < lowest {
                 continue;
             }
-            if self.model.body.contains(r_inv * d, EXPLAINED_MARGIN_CM) {
+            if self
+                .model
+                .body
+                .contains(r_inv * d, EXPLAINED_MARGIN_CM, &head)
+            {
                 set.insert(v as usize);
             }
         }
@@ -427,7 +470,7 @@ impl<'a> FrameScorer<'a> {
         torso_explained: VoxelSet,
     ) -> f64 {
         let w = &self.weights;
-        let n_body = self.body.fine.len() as f64;
+        let n_body = self.body_sample_count(false) as f64;
         let torso = self.torso_score(placement, false) * n_body;
         let poses = self.model.part_poses(placement, params_deg);
         let mut explained = torso_explained;
@@ -455,7 +498,7 @@ impl<'a> FrameScorer<'a> {
 
     /// Samples of the trunk, neck and head on the fine or coarse lattice.
     pub fn body_sample_count(&self, coarse: bool) -> usize {
-        self.body.get(coarse).len()
+        self.trunk.get(coarse).len() + self.head.get(coarse).len()
     }
 
     pub fn sample_count(&self, part: Part) -> usize {
@@ -495,11 +538,10 @@ impl<'a> FrameScorer<'a> {
             depth[i] = 1;
         }
         while !level.is_empty() && d < max {
-            let members: Vec<u32> = level.iter().map(|&i| self.occupied[i]).collect();
             let next_set = if d == 1 {
                 self.eroded[1].clone()
             } else {
-                erode(&self.grid, &set, &members)
+                set.eroded(self.grid.dims)
             };
             level.retain(|&i| next_set.contains(self.occupied[i] as usize));
             d += 1;
@@ -510,26 +552,6 @@ impl<'a> FrameScorer<'a> {
         }
         depth
     }
-}
-
-/// The voxels of `set` (listed in `members`) whose 6 neighbours are all in it.
-fn erode(grid: &Grid, set: &VoxelSet, members: &[u32]) -> VoxelSet {
-    let [nx, ny, nz] = grid.dims;
-    let mut out = VoxelSet::new(set.len());
-    for &v in members {
-        let v = v as usize;
-        let (i, j, k) = (v % nx, (v / nx) % ny, v / (nx * ny));
-        if i == 0 || j == 0 || k == 0 || i + 1 >= nx || j + 1 >= ny || k + 1 >= nz {
-            continue;
-        }
-        let inside = [1, nx, nx * ny]
-            .iter()
-            .all(|&d| set.contains(v - d) && set.contains(v + d));
-        if inside {
-            out.insert(v);
-        }
-    }
-    out
 }
 
 /// The upper arm and forearm of one side.

@@ -112,6 +112,31 @@ impl Grid {
         self.center_cm(i, j, k)
     }
 
+    /// Calls `f(index, [i, j, k])` for each of `indices` in turn: one division per grid row
+    /// (fastest when the indices ascend, right in any order), not three per voxel.
+    pub fn walk_coords(&self, indices: &[u32], mut f: impl FnMut(usize, [usize; 3])) {
+        let nx = self.dims[0].max(1);
+        // The current row's first index and its j, k.
+        let (mut row_start, mut row_end, mut jk) = (usize::MAX, 0, [0, 0]);
+        for &v in indices {
+            let v = v as usize;
+            if v < row_start || v >= row_end {
+                let [_, j, k] = self.coords(v);
+                row_start = v - v % nx;
+                row_end = row_start + nx;
+                jk = [j, k];
+            }
+            f(v, [v - row_start, jk[0], jk[1]]);
+        }
+    }
+
+    /// The centres of voxel indices ([`Self::walk_coords`]).
+    pub fn centers_of_sorted(&self, indices: &[u32]) -> Vec<DVec3> {
+        let mut out = Vec::with_capacity(indices.len());
+        self.walk_coords(indices, |_, [i, j, k]| out.push(self.center_cm(i, j, k)));
+        out
+    }
+
     /// The voxel containing a world point, if inside the grid.
     pub fn voxel_at(&self, p: DVec3) -> Option<[usize; 3]> {
         let rel = (p - DVec3::from(self.origin_cm)) / self.voxel_cm;
@@ -207,6 +232,84 @@ impl VoxelSet {
         self.words.iter().map(|w| w.count_ones() as usize).sum()
     }
 
+    /// The members whose 6 neighbours in a grid of `dims` are all members too (voxels on the
+    /// grid's border never are): one erosion, a word at a time (the set shifted by one voxel
+    /// along x, one row along y and one slice along z, and-ed together).
+    pub fn eroded(&self, dims: [usize; 3]) -> VoxelSet {
+        let [nx, ny, nz] = dims;
+        let mut out = VoxelSet::new(self.len);
+        if nx < 3 || ny < 3 || nz < 3 || self.len != nx * ny * nz {
+            return out;
+        }
+        for d in [1, nx, nx * ny] {
+            // Members whose neighbours at -d and +d are members.
+            let (q, r) = (d / 64, d % 64);
+            let word = |w: isize| -> u64 {
+                usize::try_from(w)
+                    .ok()
+                    .and_then(|w| self.words.get(w).copied())
+                    .unwrap_or(0)
+            };
+            for (w, o) in out.words.iter_mut().enumerate() {
+                let own = self.words[w];
+                if own == 0 {
+                    *o = 0;
+                    continue;
+                }
+                let w = w as isize;
+                let (q, r) = (q as isize, r as u32);
+                // Bit b of `ahead` is member v + d, of `behind` member v - d.
+                let ahead = if r == 0 {
+                    word(w + q)
+                } else {
+                    (word(w + q) >> r) | (word(w + q + 1) << (64 - r))
+                };
+                let behind = if r == 0 {
+                    word(w - q)
+                } else {
+                    (word(w - q) << r) | (word(w - q - 1) >> (64 - r))
+                };
+                let both = own & ahead & behind;
+                *o = if d == 1 { both } else { *o & both };
+            }
+        }
+        // The x-shift wraps across rows: clear the first and last voxel of every row, and the
+        // border rows and slices whole.
+        for k in 0..nz {
+            for j in 0..ny {
+                let row = nx * (j + ny * k);
+                if k == 0 || k + 1 == nz || j == 0 || j + 1 == ny {
+                    out.clear_range(row, row + nx);
+                } else {
+                    out.clear(row);
+                    out.clear(row + nx - 1);
+                }
+            }
+        }
+        out
+    }
+
+    fn clear(&mut self, i: usize) {
+        if i < self.len {
+            self.words[i / 64] &= !(1 << (i % 64));
+        }
+    }
+
+    /// Clears members `start..end`.
+    fn clear_range(&mut self, start: usize, end: usize) {
+        let end = end.min(self.len);
+        let mut i = start;
+        while i < end {
+            if i.is_multiple_of(64) && i + 64 <= end {
+                self.words[i / 64] = 0;
+                i += 64;
+            } else {
+                self.clear(i);
+                i += 1;
+            }
+        }
+    }
+
     /// The members, ascending, a word at a time (a sparse hull skips empty words whole).
     pub fn indices(&self) -> impl Iterator<Item = usize> + '_ {
         self.words.iter().enumerate().flat_map(|(w, &word)| {
@@ -235,8 +338,53 @@ mod tests {
     }
 
     #[test]
+    fn erosion_keeps_the_members_with_all_six_neighbours() {
+        let dims = [70, 5, 6];
+        let len = dims[0] * dims[1] * dims[2];
+        let g = Grid {
+            dims,
+            ..Grid::default()
+        };
+        // A box touching the grid's x border, with a hole, and a lone voxel.
+        let mut set = VoxelSet::new(len);
+        for k in 1..5 {
+            for j in 0..4 {
+                for i in 0..69 {
+                    set.insert(g.index(i, j, k));
+                }
+            }
+        }
+        set.clear(g.index(30, 2, 2));
+        set.insert(g.index(65, 4, 5));
+        let eroded = set.eroded(dims);
+        for v in 0..len {
+            let [i, j, k] = g.coords(v);
+            let inner =
+                i > 0 && j > 0 && k > 0 && i + 1 < dims[0] && j + 1 < dims[1] && k + 1 < dims[2];
+            let expected = inner
+                && set.contains(v)
+                && [1, dims[0], dims[0] * dims[1]]
+                    .iter()
+                    .all(|&d| set.contains(v - d) && set.contains(v + d));
+            assert_eq!(eroded.contains(v), expected, "voxel {i} {j} {k}");
+        }
+        assert!(eroded.count() > 0);
+    }
+
+    #[test]
     fn indices_and_centres_agree() {
         let g = Grid::default();
+        let some: Vec<u32> = [0usize, 5, 149, 150, 151, 22_499, 22_500, 2_249_999]
+            .iter()
+            .map(|&v| v as u32)
+            .collect();
+        let fast = g.centers_of_sorted(&some);
+        for (&v, c) in some.iter().zip(&fast) {
+            assert!(
+                (g.center_of_index(v as usize) - *c).length() < 1e-9,
+                "voxel {v}"
+            );
+        }
         let idx = g.index(3, 140, 99);
         assert_eq!(g.coords(idx), [3, 140, 99]);
         let c = g.center_cm(3, 140, 99);

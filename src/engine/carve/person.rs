@@ -42,16 +42,18 @@ impl Hull {
         let grid = self.grid;
         let cube = (PERSON_GAP_CM / grid.voxel_cm).ceil().max(1.0) as usize;
         let cdims = grid.dims.map(|d| d.div_ceil(cube));
-        let cube_of = |v: u32| {
-            let [i, j, k] = grid.coords(v as usize);
-            (i / cube) + cdims[0] * ((j / cube) + cdims[1] * (k / cube))
-        };
+        // Per voxel (in `occupied` order) its cube and its centre.
+        let mut cube_of = Vec::with_capacity(self.occupied.len());
+        let mut centres = Vec::with_capacity(self.occupied.len());
+        grid.walk_coords(&self.occupied, |_, [i, j, k]| {
+            cube_of.push((i / cube) + cdims[0] * ((j / cube) + cdims[1] * (k / cube)));
+            centres.push(grid.center_cm(i, j, k));
+        });
         let n_cubes = cdims[0] * cdims[1] * cdims[2];
         // Occupied cubes get a slot; union-find over slots.
         let mut slot = vec![u32::MAX; n_cubes];
         let mut cubes: Vec<usize> = Vec::new();
-        for &v in &self.occupied {
-            let c = cube_of(v);
+        for &c in &cube_of {
             if slot[c] == u32::MAX {
                 slot[c] = cubes.len() as u32;
                 cubes.push(c);
@@ -87,9 +89,8 @@ impl Hull {
         let mut size = vec![0usize; cubes.len()];
         let mut sum = vec![DVec3::ZERO; cubes.len()];
         let mut nearest = vec![f64::INFINITY; cubes.len()];
-        for &v in &self.occupied {
-            let r = roots[slot[cube_of(v)] as usize] as usize;
-            let p = grid.center_of_index(v as usize);
+        for (&c, &p) in cube_of.iter().zip(&centres) {
+            let r = roots[slot[c] as usize] as usize;
             size[r] += 1;
             sum[r] += p;
             if let Some(seed) = seed_cm {
@@ -114,8 +115,9 @@ impl Hull {
         let occupied: Vec<u32> = self
             .occupied
             .iter()
-            .copied()
-            .filter(|&v| roots[slot[cube_of(v)] as usize] as usize == best)
+            .zip(&cube_of)
+            .filter(|&(_, &c)| roots[slot[c] as usize] as usize == best)
+            .map(|(&v, _)| v)
             .collect();
         let set = VoxelSet::from_indices(grid.len(), &occupied);
         let skin = self.skin.as_ref().map(|s| {

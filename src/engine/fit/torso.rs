@@ -14,15 +14,83 @@ use crate::engine::voxel::VoxelSet;
 /// lean 1 deg (the head top, 70 cm above the waist).
 const STAY_UNITS: [f64; TORSO_PARAM_COUNT] = [1.0, 1.0, 1.0, 4.0, 1.0, 1.0];
 
-/// Coordinate descent of the torso's 6 parameters on its own score (module docs).
+/// Coordinate descent of the torso's 6 parameters on its own score (module docs), then the
+/// head's tilt on the placed trunk ([`fit_head`]), then the 6 again in fine steps with the
+/// head where it is: a head looking down otherwise pulls the whole trunk forward.
 pub fn fit_torso(
     scorer: &FrameScorer<'_>,
     start: &TorsoPlacement,
     config: &FitConfig,
 ) -> TorsoPlacement {
     let score = |p: &TorsoPlacement| scorer.torso_score(p, true);
-    descend_torso(scorer, start, config.torso_coarse_step_cm, config, score)
+    let placed = descend_torso(scorer, start, config.torso_coarse_step_cm, config, score);
+    let tilted = fit_head(scorer, &placed, config);
+    if tilted.head_tilt_deg == placed.head_tilt_deg {
+        return placed;
+    }
+    descend_torso(scorer, &tilted, 2.0 * config.torso_step_cm, config, score)
 }
+
+/// The head's tilt (forward, sideways) on a placed trunk: coarse to fine from the start's
+/// tilt, `coarse_step_deg` halving to [`HEAD_STEP_DEG`], +-2 steps at the coarsest level and
+/// +-1 after, within the model's head limits, on the neck's and head's own score (coarse
+/// lattice: the head only has to be out of the trunk's way, not measured).
+pub fn fit_head(
+    scorer: &FrameScorer<'_>,
+    start: &TorsoPlacement,
+    config: &FitConfig,
+) -> TorsoPlacement {
+    let model = scorer.model;
+    let mut best = *start;
+    model.clamp_torso(&mut best);
+    let origin = best.head_tilt_deg;
+    let score = |p: &TorsoPlacement, coarse: bool| {
+        let moved: f64 = p
+            .head_tilt_deg
+            .iter()
+            .zip(&origin)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum();
+        scorer.head_score(p, coarse) - HEAD_STAY_PENALTY * moved
+    };
+    let last = HEAD_STEP_DEG.max(config.step_deg);
+    let mut step = config.coarse_step_deg.max(last);
+    let mut reach = 2i32;
+    loop {
+        let centre = best;
+        let mut best_score = score(&centre, true);
+        for i in -reach..=reach {
+            for j in -reach..=reach {
+                if i == 0 && j == 0 {
+                    continue;
+                }
+                let mut candidate = centre;
+                candidate.head_tilt_deg[0] += f64::from(i) * step;
+                candidate.head_tilt_deg[1] += f64::from(j) * step;
+                model.clamp_torso(&mut candidate);
+                let s = score(&candidate, true);
+                if s > best_score {
+                    best_score = s;
+                    best = candidate;
+                }
+            }
+        }
+        if step <= last {
+            break;
+        }
+        step = (step / 2.0).max(last);
+        reach = 1;
+    }
+    best
+}
+
+/// The head tilt's final step: 2 deg moves the head's centre, 23 cm above the neck's base,
+/// by 0.8 cm, under a voxel.
+pub const HEAD_STEP_DEG: f64 = 2.0;
+
+/// Per squared degree of head tilt away from the start: breaks ties (a head seen from
+/// one side only), never outweighs a voxel.
+const HEAD_STAY_PENALTY: f64 = 1e-6;
 
 /// The torso again with the fitted arms on it, each arm keeping its segments' directions in
 /// the world (its angles re-solved for every torso candidate, within the limits): the arms'

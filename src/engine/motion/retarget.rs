@@ -203,9 +203,13 @@ pub fn retarget_bvh(
             angles.write_to(&mut params_deg, side);
             previous[i] = Some(angles);
         }
+        let mut placement = body.placements[k];
+        // The tracker's head tilt for the rendered head (the studio turns it by the
+        // shortest arc; the tilt's two angles reach the same direction).
+        placement.head_tilt_deg = pose::head_tilt_towards(DVec3::from(body.head_dirs[k]));
         frames.push(MotionFrame {
             params_deg,
-            placement: body.placements[k],
+            placement,
             head_dir_in_torso: body.head_dirs[k],
             gesture: BVH_GESTURE.to_owned(),
         });

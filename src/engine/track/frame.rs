@@ -248,7 +248,7 @@ mod tests {
                 yaw_deg: 35.0,
                 lean_forward_deg: 12.0,
                 lean_side_deg: -6.0,
-                shoulder_offset_cm: [[0.0; 3]; 2],
+                ..TorsoPlacement::default()
             },
             params_deg: [40.0, 20.0, 10.0, 80.0, 100.0, 5.0, -20.0, 30.0],
         };
