@@ -14,7 +14,9 @@
 //!   one ([`global`], which the tracker uses to re-acquire a lost arm).
 //! - the two arms are fitted in parallel against the voxels the torso leaves unexplained;
 //!   with the two-sided criterion each is then polished again with the other arm's voxels
-//!   explained too, so two arms never claim the same voxels.
+//!   explained too, so two arms never claim the same voxels;
+//! - then each shoulder's offset (its clavicle, [`shoulder`]) by its arm's score, and the
+//!   arm's angles polished at the moved shoulder (tracked torso only).
 //!
 //! Among equal scores the pose closest to the start wins, so unobservable parameters (twist
 //! of a straight arm) stay put instead of wandering. The criterion is [`super::score`]'s.
@@ -30,6 +32,7 @@ use crate::engine::body::TorsoMode;
 pub mod auto;
 pub mod chest;
 pub mod global;
+mod shoulder;
 mod torso;
 
 use torso::refine_torso_with_arms;
@@ -350,6 +353,19 @@ pub fn fit_with(
             let mut arm = s.start;
             s.polish(&mut arm);
             params[side.offset()..side.offset() + 4].copy_from_slice(&arm);
+        }
+        if torso_free {
+            let fitted = shoulder::fit_shoulders(
+                scorer,
+                config,
+                BodyPose {
+                    placement: base.placement,
+                    params_deg: params,
+                },
+                torso,
+            );
+            base.placement = fitted.placement;
+            params = fitted.params_deg;
         }
     }
     evaluate_with(

@@ -128,12 +128,15 @@ pub struct LeanLimits {
 
 impl Default for LeanLimits {
     /// Trunk flexion to 90 (bending over to pick something up; the hips add to the spine's
-    /// ~80), extension 30, lateral flexion 40 each way (AAOS normal ranges of the
-    /// thoracolumbar spine, rounded up).
+    /// ~80), extension 30 (AAOS normal ranges of the thoracolumbar spine, rounded up).
+    /// Sideways 90 each way: upright this angle is the spine's lateral flexion (AAOS 35,
+    /// rounded to 40), but once the trunk is bent forward it also carries the spine's axial
+    /// rotation (AAOS 45) and the hips' turn, which this Euler convention cannot put in the
+    /// yaw; CMU 02_06 (bending to scoop) reaches -83, and a 40 limit lost the trunk there.
     fn default() -> Self {
         Self {
             forward: [-30.0, 90.0],
-            side: [-40.0, 40.0],
+            side: [-90.0, 90.0],
         }
     }
 }

@@ -45,7 +45,9 @@ fn image_folders_become_a_new_project_that_opens() {
             .all(|r| w.preview_state(&r.source).as_deref() == Some("ready"))
     });
     harness.get_by_label("Create").click();
-    harness.run();
+    // One step, not `run`: when the new project opens within it, its frame worker repaints
+    // and `run` would fail for not settling (it did on a loaded machine).
+    harness.step();
     let made = out.join("project.json");
     // Stepped by hand: the project opening starts the frame worker, which repaints until
     // its first frame is in.

@@ -139,13 +139,10 @@ fn a_wrong_first_pose_is_recovered_within_a_few_frames() {
         "from frame 15 on: {lost_wrong} of {n} frames lost from the wrong start, {lost_true} from the true one; re-acquired {tally:?}"
     );
     assert!(tally.frames >= 1, "nothing was re-acquired");
-    // The target is at most 1 % of the frames lost from frame 15 on: met (1 of 135)
-    // until the head tilted on the neck; since then it is MISSED, 6 of 135 (the true start
-    // loses 1): in the last frames the left forearm crosses in front of the belly, where a
-    // forearm twisted 15 deg off scores as well as the true one (README, Fit). This bound
-    // keeps the measured level from getting worse.
+    // The target: from frame 15 on at most 1 % of the frames lost (measured 0 of
+    // 135; the true start 1, where the arms cross in front of the belly).
     assert!(
-        lost_wrong <= 6 && lost_true as f64 <= 0.01 * n as f64,
+        lost_wrong as f64 <= 0.01 * n as f64,
         "wrong start loses {lost_wrong} of {n}, true start {lost_true}"
     );
     let _ = std::fs::remove_dir_all(&dir);
