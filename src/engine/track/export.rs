@@ -8,6 +8,10 @@
 //! `Xrotation Zrotation Yrotation`, and `LeftForearm`/`RightForearm` at the elbows with
 //! `Xrotation` = -elbow; end sites at the wrists.
 //!
+//! The CSV has, after the arm angles, the torso's 6 parameters (`torso_x_cm` ...
+//! `torso_lean_side_deg`, [`crate::engine::pose::TORSO_PARAM_NAMES`]), the head's tilt and
+//! each shoulder's offset in the torso frame (the filtered pose, as the arm angles).
+//!
 //! Per arm, the confidence and whether the arm was re-acquired on that frame
 //! (`left_confidence`, ..., `right_reacquired`; [`super`]). A frame's faults (cameras left out
 //! of its carve) are the last CSV column, `faults`
@@ -23,7 +27,7 @@ use super::{TrackFrame, TrackRun};
 use crate::engine::bvh::{Bvh, Channel, Joint};
 use crate::engine::fault;
 use crate::engine::model::ArmModel;
-use crate::engine::pose::{PARAM_NAMES, Side};
+use crate::engine::pose::{PARAM_NAMES, Side, TORSO_PARAM_NAMES};
 
 const PART_NAMES: [&str; 4] = [
     "left_upper_arm",
@@ -48,6 +52,15 @@ pub fn csv(run: &TrackRun) -> String {
     for p in PARAM_NAMES {
         let _ = write!(out, ",{p}_deg");
     }
+    for (i, p) in TORSO_PARAM_NAMES.iter().enumerate() {
+        let _ = write!(out, ",{p}_{}", if i < 3 { "cm" } else { "deg" });
+    }
+    out += ",head_tilt_forward_deg,head_tilt_side_deg";
+    for side in Side::BOTH {
+        for axis in ["x", "y", "z"] {
+            let _ = write!(out, ",{}_shoulder_offset_{axis}_cm", side.name());
+        }
+    }
     for p in PART_NAMES {
         let _ = write!(out, ",{p}_ratio");
     }
@@ -71,6 +84,13 @@ fn row(out: &mut String, f: &TrackFrame) {
     let _ = write!(out, "{}", f.index);
     for v in f.params_deg {
         let _ = write!(out, ",{v:.4}");
+    }
+    let p = &f.placement;
+    for v in p.params().iter().chain(&p.head_tilt_deg) {
+        let _ = write!(out, ",{v:.4}");
+    }
+    for v in p.shoulder_offset_cm.iter().flatten() {
+        let _ = write!(out, ",{v:.3}");
     }
     for r in f.ratios {
         let _ = write!(out, ",{r:.4}");
@@ -251,6 +271,37 @@ mod tests {
                 fault::parse_list_cell(cell).unwrap()
             })
             .collect()
+    }
+
+    #[test]
+    fn the_csv_carries_the_torso_the_head_tilt_and_the_shoulder_offsets() {
+        let model = ArmModel::default();
+        let placement = TorsoPlacement {
+            lean_forward_deg: 12.5,
+            head_tilt_deg: [20.0, -5.0],
+            shoulder_offset_cm: [[1.0, 0.0, 2.0], [0.0, -1.5, 0.0]],
+            ..TorsoPlacement::upright([3.0, -2.0, 1.0], 30.0)
+        };
+        let run = run_of(vec![frame(&model, &placement, 0, &[0.0; 8])]);
+        let text = csv(&run);
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let row: Vec<&str> = lines.next().unwrap().split(',').collect();
+        assert_eq!(header.len(), row.len());
+        let cell = |name: &str| -> f64 {
+            let i = header
+                .iter()
+                .position(|h| *h == name)
+                .unwrap_or_else(|| panic!("{name}"));
+            row[i].parse().unwrap()
+        };
+        assert_eq!(cell("torso_x_cm"), 3.0);
+        assert_eq!(cell("torso_yaw_deg"), 30.0);
+        assert_eq!(cell("torso_lean_forward_deg"), 12.5);
+        assert_eq!(cell("head_tilt_forward_deg"), 20.0);
+        assert_eq!(cell("head_tilt_side_deg"), -5.0);
+        assert_eq!(cell("left_shoulder_offset_z_cm"), 2.0);
+        assert_eq!(cell("right_shoulder_offset_y_cm"), -1.5);
     }
 
     #[test]
