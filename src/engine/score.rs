@@ -168,6 +168,9 @@ pub struct FrameScorer<'a> {
     centres: Vec<DVec3>,
     /// The hull eroded once and twice (6-neighbourhood).
     eroded: [VoxelSet; 2],
+    /// The grid's origin and 1 / its voxel size, for [`Self::voxel`].
+    origin: DVec3,
+    per_voxel: f64,
     arms: [Lattices; 4],
     /// Trunk and shoulder girdle; neck and head (upright, tipped by the placement's head
     /// tilt); the head's shell (tipped with it).
@@ -213,6 +216,8 @@ impl<'a> FrameScorer<'a> {
             occupied,
             centres,
             eroded: [once, twice],
+            origin: DVec3::from(grid.origin_cm),
+            per_voxel: 1.0 / grid.voxel_cm,
             arms,
             trunk,
             head,
@@ -230,7 +235,9 @@ impl<'a> FrameScorer<'a> {
     /// The voxel a world point falls in.
     #[inline]
     fn voxel(&self, p: DVec3) -> Option<usize> {
-        let rel = (p - DVec3::from(self.grid.origin_cm)) / self.grid.voxel_cm;
+        // A multiplication, not a division, per sample (exact for the usual power-of-two
+        // voxel sizes; elsewhere an ulp, far under a voxel).
+        let rel = (p - self.origin) * self.per_voxel;
         if rel.x < 0.0 || rel.y < 0.0 || rel.z < 0.0 {
             return None;
         }
