@@ -206,7 +206,7 @@ impl<'a> FrameScorer<'a> {
         let occupied: Vec<u32> = hull.indices().map(|i| i as u32).collect();
         let once = hull.eroded(grid.dims);
         let twice = once.eroded(grid.dims);
-        let centres = grid.centers_of_sorted(&occupied);
+        let centres = grid.centers_of(&occupied);
         Self {
             model,
             grid,
@@ -317,7 +317,7 @@ impl<'a> FrameScorer<'a> {
     pub fn head_score(&self, placement: &TorsoPlacement, coarse: bool) -> f64 {
         let (o, r) = self.head_frame(placement);
         let mut c = self.lattice_counts(self.head.get(coarse), o, r);
-        c.shell = self.shell_hits(placement, coarse);
+        c.shell = self.shell_hits(o, r, coarse);
         self.body_score(&c)
     }
 
@@ -342,7 +342,7 @@ impl<'a> FrameScorer<'a> {
         c.hit += h.hit;
         c.miss += h.miss;
         c.depth += h.depth;
-        c.shell = self.shell_hits(placement, coarse);
+        c.shell = self.shell_hits(oh, rh, coarse);
         c
     }
 
@@ -377,8 +377,9 @@ impl<'a> FrameScorer<'a> {
         c
     }
 
-    fn shell_hits(&self, placement: &TorsoPlacement, coarse: bool) -> usize {
-        let (o, r) = self.head_frame(placement);
+    /// Shell samples in the hull, the shell placed with the head (`world = o + r * sample`,
+    /// [`Self::head_frame`]).
+    fn shell_hits(&self, o: DVec3, r: DMat3, coarse: bool) -> usize {
         self.shell
             .get(coarse)
             .iter()

@@ -131,7 +131,7 @@ impl Grid {
     }
 
     /// The centres of voxel indices ([`Self::walk_coords`]).
-    pub fn centers_of_sorted(&self, indices: &[u32]) -> Vec<DVec3> {
+    pub fn centers_of(&self, indices: &[u32]) -> Vec<DVec3> {
         let mut out = Vec::with_capacity(indices.len());
         self.walk_coords(indices, |_, [i, j, k]| out.push(self.center_cm(i, j, k)));
         out
@@ -378,7 +378,7 @@ mod tests {
             .iter()
             .map(|&v| v as u32)
             .collect();
-        let fast = g.centers_of_sorted(&some);
+        let fast = g.centers_of(&some);
         for (&v, c) in some.iter().zip(&fast) {
             assert!(
                 (g.center_of_index(v as usize) - *c).length() < 1e-9,

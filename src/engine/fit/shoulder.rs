@@ -8,7 +8,7 @@
 
 use super::{FitConfig, arm_search};
 use crate::engine::motion::SHOULDER_OFFSET_LIMIT_CM;
-use crate::engine::pose::{BodyPose, Side, TorsoPlacement};
+use crate::engine::pose::{BodyPose, Side};
 use crate::engine::score::FrameScorer;
 use crate::engine::voxel::VoxelSet;
 
@@ -65,14 +65,7 @@ pub(super) fn fit_shoulders(
                 }
             }
         }
-        pose.placement = TorsoPlacement {
-            shoulder_offset_cm: {
-                let mut o = pose.placement.shoulder_offset_cm;
-                o[i] = best;
-                o
-            },
-            ..pose.placement
-        };
+        pose.placement.shoulder_offset_cm[i] = best;
         let s = arm_search(scorer, config, side, pose, Some(&explained));
         let mut arm = s.start;
         s.polish(&mut arm);
