@@ -343,7 +343,7 @@ impl WorkbenchApp {
             }
         }
         if let Some(doc) = &self.doc
-            && let Some(text) = self.track.poll(doc.generation)
+            && let Some(text) = self.track.poll(doc)
         {
             let level = if self.track.error.is_some() {
                 Level::Error

@@ -10,10 +10,10 @@
 //! as a ghost). Exports CSV / JSON / BVH of the primary run.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use egui::Color32;
 use egui_plot::{HLine, Legend, Line, Plot, PlotPoints, Span, VLine};
-use glam::DVec3;
 
 use super::document::Document;
 use super::jobs::Job;
@@ -23,9 +23,10 @@ use crate::engine::filter::{Coefficients, Order, PoseFilterConfig, SigmaV};
 use crate::engine::fit::FitConfig;
 use crate::engine::fsutil;
 use crate::engine::pipeline::FramePipeline;
-use crate::engine::pose::{PARAM_COUNT, PARAM_NAMES, Side, TorsoPlacement};
+use crate::engine::pose::{PARAM_COUNT, PARAM_NAMES, TorsoPlacement};
 use crate::engine::project::Project;
-use crate::engine::track::{self, TrackFrame, TrackRun, export};
+use crate::engine::track::metrics::{self, RunSummary};
+use crate::engine::track::{self, KalmanRuns, TrackFrame, TrackRun, export};
 
 /// Width of the settings column, points.
 pub const SIDE_WIDTH: f32 = 300.0;
@@ -46,24 +47,6 @@ const REACQUIRED_NAME: &str = "re-acquired";
 /// Per arm, where its mark sits off the frame (frames): the two arms re-acquired on the
 /// same frame show as two lines side by side instead of one over the other.
 const REACQUIRED_OFFSET: [f64; 2] = [-0.1, 0.1];
-
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum KalmanRuns {
-    On,
-    Off,
-    #[default]
-    Both,
-}
-
-impl KalmanRuns {
-    fn modes(self) -> &'static [bool] {
-        match self {
-            KalmanRuns::On => &[true],
-            KalmanRuns::Off => &[false],
-            KalmanRuns::Both => &[true, false],
-        }
-    }
-}
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ExportFormat {
@@ -97,20 +80,40 @@ pub enum Command {
     ExportHull,
 }
 
-/// The outcome of a tracking job, with the project generation it ran on.
+/// The outcome of tracking, with the project generation it ran on.
 pub struct Tracked {
     pub generation: u64,
     pub runs: Vec<TrackRun>,
+    /// The carved volumes the runs fitted, so a run asked for later (the Kalman toggle) fits
+    /// the same ones; `None` for a sequence over [`track::CarvedFrames::BUDGET_BYTES`].
+    pub carved: Option<Arc<track::CarvedFrames>>,
+}
+
+/// What a tracking job brings back.
+pub struct TrackJobOutput {
+    pub runs: Vec<TrackRun>,
+    pub carved: Option<Arc<track::CarvedFrames>>,
+}
+
+/// A tracking job and what to do with its runs.
+pub struct TrackJob {
+    pub job: Job<TrackJobOutput>,
+    /// The project generation it runs on.
+    pub generation: u64,
+    /// Add its runs to the shown ones (a run the Kalman toggle asked for), instead of
+    /// replacing them.
+    pub adds: bool,
 }
 
 #[derive(Default)]
 pub struct TrackPanel {
     pub runs_wanted: KalmanRuns,
-    /// The primary run is the filter-on run (else the filter-off run).
+    /// The primary run is the filter-on run (else the filter-off run): shown solid, exported,
+    /// and always among the runs tracked.
     pub kalman_primary: bool,
     /// Parameter shown in the parameter plot.
     pub param: usize,
-    pub job: Option<Job<Vec<TrackRun>>>,
+    pub job: Option<TrackJob>,
     pub result: Option<Tracked>,
     pub error: Option<String>,
     /// Where the parameter plot was last drawn (screen from plot coordinates), so a click's
@@ -126,39 +129,100 @@ impl TrackPanel {
         }
     }
 
-    /// Starts tracking the project as it is now.
+    /// Starts tracking the project as it is now: the runs asked for, the primary always
+    /// among them.
     pub fn start(&mut self, doc: &Document) {
+        if !self.runs_wanted.includes(self.kalman_primary) {
+            self.runs_wanted = KalmanRuns::Both;
+        }
+        self.start_runs(doc, self.runs_wanted, None);
+    }
+
+    /// Tracks `runs` on a worker; with `reuse`, on those carved volumes, adding the runs to
+    /// the shown ones.
+    fn start_runs(
+        &mut self,
+        doc: &Document,
+        runs: KalmanRuns,
+        reuse: Option<Arc<track::CarvedFrames>>,
+    ) {
         let project = doc.project.clone();
         let path = doc.path.clone();
-        let modes = self.runs_wanted.modes();
         self.error = None;
-        self.job = Some(Job::start(
-            format!("tracking {} frames", project.frame_count),
-            move |ctx| run_tracking(project, &path, modes, ctx),
-        ));
+        let adds = reuse.is_some();
+        let title = match (adds, runs) {
+            (true, _) => format!(
+                "tracking {} frames with the Kalman filter {} (same volumes)",
+                project.frame_count,
+                if self.kalman_primary { "on" } else { "off" }
+            ),
+            _ => format!("tracking {} frames", project.frame_count),
+        };
+        let job = Job::start(title, move |ctx| {
+            run_tracking(project, &path, runs, reuse.as_deref(), ctx)
+        });
+        self.job = Some(TrackJob {
+            job,
+            generation: doc.generation,
+            adds,
+        });
+    }
+
+    /// The Kalman toggle's effect: show the run it picks, tracking it when it is missing (on
+    /// the same carved volumes while the project is unchanged, else afresh).
+    fn primary_changed(&mut self, doc: &Document) {
+        if !self.runs_wanted.includes(self.kalman_primary) {
+            self.runs_wanted = KalmanRuns::only(self.kalman_primary);
+        }
+        let Some(result) = &self.result else {
+            return;
+        };
+        if self.job.is_some() || result.runs.iter().any(|r| r.kalman == self.kalman_primary) {
+            return;
+        }
+        let only = KalmanRuns::only(self.kalman_primary);
+        match (&result.carved, result.generation == doc.generation) {
+            (Some(carved), true) => {
+                let carved = Arc::clone(carved);
+                self.start_runs(doc, only, Some(carved));
+            }
+            _ => {
+                self.runs_wanted = only;
+                self.start_runs(doc, only, None);
+            }
+        }
     }
 
     /// Collects a finished job; returns a status line when one finished.
-    pub fn poll(&mut self, generation: u64) -> Option<String> {
-        let result = self.job.as_mut()?.take_result()?;
-        self.job = None;
+    pub fn poll(&mut self, doc: &Document) -> Option<String> {
+        let result = self.job.as_mut()?.job.take_result()?;
+        let TrackJob {
+            generation, adds, ..
+        } = self.job.take()?;
         Some(match result {
-            Ok(runs) => {
-                let text = runs
+            Ok(output) => {
+                let mut runs = output.runs;
+                let mut carved = output.carved;
+                if adds && let Some(shown) = self.result.take() {
+                    carved = shown.carved;
+                    let mut all = shown.runs;
+                    all.retain(|r| runs.iter().all(|n| n.kalman != r.kalman));
+                    all.append(&mut runs);
+                    // The filter-on run first, as a pass over both gives them.
+                    all.sort_by_key(|r| !r.kalman);
+                    runs = all;
+                }
+                let faults = runs.first().map(fault_tally).unwrap_or_default();
+                let text = RunSummary::of_runs(&runs, doc.truth.as_ref())
                     .iter()
-                    .map(|r| {
-                        format!(
-                            "Kalman {}: {} frames, {} low-match, {} re-acquired",
-                            if r.kalman { "on" } else { "off" },
-                            r.frames.len(),
-                            r.frames.iter().filter(|f| f.low_match).count(),
-                            r.reacquire_tally().frames
-                        )
-                    })
+                    .map(RunSummary::short)
                     .collect::<Vec<_>>()
                     .join("; ");
-                let faults = runs.first().map(fault_tally).unwrap_or_default();
-                self.result = Some(Tracked { generation, runs });
+                self.result = Some(Tracked {
+                    generation,
+                    runs,
+                    carved,
+                });
                 if faults.is_empty() {
                     format!("tracked: {text}")
                 } else {
@@ -170,6 +234,14 @@ impl TrackPanel {
                 format!("tracking stopped: {e}")
             }
         })
+    }
+
+    /// The summary lines of the shown runs (the same as `voxarm track`'s).
+    pub fn summaries(&self, doc: &Document) -> Vec<RunSummary> {
+        self.result
+            .as_ref()
+            .map(|r| RunSummary::of_runs(&r.runs, doc.truth.as_ref()))
+            .unwrap_or_default()
     }
 
     /// The run drawn solid: the one the Kalman toggle picks, or the only one there is.
@@ -208,6 +280,10 @@ impl TrackPanel {
             ui.selectable_value(&mut self.runs_wanted, KalmanRuns::On, "on");
             ui.selectable_value(&mut self.runs_wanted, KalmanRuns::Off, "off");
         });
+        if !self.runs_wanted.includes(self.kalman_primary) {
+            // One run asked for: it is the one shown.
+            self.kalman_primary = !self.kalman_primary;
+        }
         let mut filter = doc.project.filter.clone();
         filter_ui(ui, &mut filter);
         if filter != doc.project.filter {
@@ -225,7 +301,7 @@ impl TrackPanel {
         }
         ui.separator();
         match &self.job {
-            Some(job) => job.progress_ui(ui, "frames"),
+            Some(job) => job.job.progress_ui(ui, "frames"),
             None => {
                 if ui.button("Run tracking").clicked() {
                     self.start(doc);
@@ -235,13 +311,27 @@ impl TrackPanel {
         if let Some(e) = &self.error {
             ui.colored_label(Color32::LIGHT_RED, e);
         }
+        let mut toggled = false;
         if let Some(r) = &self.result {
             if r.generation != doc.generation {
                 ui.weak("The project changed since this run: run again to update.");
             }
-            ui.checkbox(&mut self.kalman_primary, "Kalman filter on (primary run)");
-            for run in &r.runs {
-                ui.label(run_summary(run, doc));
+            let toggle = ui
+                .checkbox(&mut self.kalman_primary, "Kalman filter on (primary run)")
+                .on_hover_text(
+                    "The run shown solid and exported; a run not tracked yet is tracked on the same carved volumes",
+                );
+            for summary in RunSummary::of_runs(&r.runs, doc.truth.as_ref()) {
+                ui.label(summary.line());
+                if let Some(line) = summary.truth_line() {
+                    ui.weak(line);
+                }
+            }
+            if !r.runs.iter().any(|run| run.kalman == self.kalman_primary) {
+                ui.weak(format!(
+                    "The Kalman-{} run is not tracked yet: it is tracked when you pick it.",
+                    if self.kalman_primary { "on" } else { "off" }
+                ));
             }
             // Every run carves the same volumes: the faults are the same in each. (Nothing
             // when there are none.)
@@ -255,6 +345,7 @@ impl TrackPanel {
                     .on_hover_text("Shaded amber in the plots; listed per frame in the exports");
                 }
             }
+            toggled = toggle.changed();
             ui.separator();
             ui.label("Export the primary run");
             ui.horizontal(|ui| {
@@ -276,6 +367,9 @@ impl TrackPanel {
                     command = Command::ExportHull;
                 }
             });
+        }
+        if toggled {
+            self.primary_changed(doc);
         }
         command
     }
@@ -390,8 +484,7 @@ impl TrackPanel {
                         .frames
                         .iter()
                         .filter_map(|f| {
-                            let t = truth.frames.iter().find(|t| t.index == f.index)?;
-                            Some([f.index as f64, joint_error_cm(f, &t.joints_cm, joint)?])
+                            Some([f.index as f64, metrics::frame_error_cm(f, truth, joint)?])
                         })
                         .collect();
                     let label = format!("{name}, Kalman {}", if run.kalman { "on" } else { "off" });
@@ -466,58 +559,6 @@ fn spans(frames: &[usize]) -> Vec<std::ops::RangeInclusive<f64>> {
     out
 }
 
-/// Mean over both sides of the distance of joint `joint` (1 elbow, 2 wrist) to the truth.
-fn joint_error_cm(
-    frame: &TrackFrame,
-    truth: &std::collections::BTreeMap<String, [f64; 3]>,
-    joint: usize,
-) -> Option<f64> {
-    let name = if joint == 1 { "elbow" } else { "wrist" };
-    let mut sum = 0.0;
-    for (s, side) in Side::BOTH.iter().enumerate() {
-        let t = truth.get(&format!("{}_{name}", side.name()))?;
-        sum += DVec3::from(frame.joints_cm[s][joint]).distance(DVec3::from(*t));
-    }
-    Some(sum / 2.0)
-}
-
-fn run_summary(run: &TrackRun, doc: &Document) -> String {
-    let low = run.frames.iter().skip(1).filter(|f| f.low_match).count();
-    let tally = run.reacquire_tally();
-    let reacquired = match tally.per_arm {
-        [0, 0] => "0 re-acquired".to_string(),
-        [l, r] => format!("{} re-acquired (left arm {l}, right arm {r})", tally.frames),
-    };
-    let mut text = format!(
-        "Kalman {}: {} frames, {low} low-match, {reacquired}, {:.1} ms/frame",
-        if run.kalman { "on" } else { "off" },
-        run.frames.len(),
-        run.ms_per_frame()
-    );
-    if let Some(truth) = &doc.truth {
-        let errors: Vec<[f64; 2]> = run
-            .frames
-            .iter()
-            .filter_map(|f| {
-                let t = truth.frames.iter().find(|t| t.index == f.index)?;
-                Some([
-                    joint_error_cm(f, &t.joints_cm, 1)?,
-                    joint_error_cm(f, &t.joints_cm, 2)?,
-                ])
-            })
-            .collect();
-        if !errors.is_empty() {
-            let n = errors.len() as f64;
-            text += &format!(
-                "; elbow {:.2} cm, wrist {:.2} cm mean error",
-                errors.iter().map(|e| e[0]).sum::<f64>() / n,
-                errors.iter().map(|e| e[1]).sum::<f64>() / n
-            );
-        }
-    }
-    text
-}
-
 fn filter_ui(ui: &mut egui::Ui, filter: &mut PoseFilterConfig) {
     ui.label("AR Kalman filter");
     let f = &mut filter.filter;
@@ -565,13 +606,30 @@ fn filter_ui(ui: &mut egui::Ui, filter: &mut PoseFilterConfig) {
 fn run_tracking(
     project: Project,
     path: &Path,
-    modes: &[bool],
+    runs: KalmanRuns,
+    reuse: Option<&track::CarvedFrames>,
     ctx: &super::jobs::JobContext,
-) -> Result<Vec<TrackRun>, String> {
+) -> Result<TrackJobOutput, String> {
     let filter = project.filter.clone();
     let pipeline = FramePipeline::new(project, path).map_err(|e| e.to_string())?;
     let progress = |done: usize, total: usize| ctx.progress(done, total);
-    track::track(&pipeline, &filter, modes, &progress, ctx.cancel_flag()).map_err(|e| e.to_string())
+    let volumes = match reuse {
+        Some(carved) => track::Volumes::Reuse(carved),
+        None => track::Volumes::CarveAndKeep,
+    };
+    let tracked = track::track_with(
+        &pipeline,
+        &filter,
+        runs,
+        volumes,
+        &progress,
+        ctx.cancel_flag(),
+    )
+    .map_err(|e| e.to_string())?;
+    Ok(TrackJobOutput {
+        runs: tracked.runs,
+        carved: tracked.carved.map(Arc::new),
+    })
 }
 
 /// Writes the primary run to `path` in `format`.

@@ -4,6 +4,8 @@
 //! `faults` (per kind) in `--json`.
 
 use std::io::Write as _;
+
+use clap::builder::TypedValueParser as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
@@ -15,13 +17,16 @@ use crate::engine::fsutil;
 use crate::engine::pipeline::FramePipeline;
 use crate::engine::project::Project;
 use crate::engine::studio::truth::Truth;
-use crate::engine::track::{self, TrackRun, export, metrics};
+use crate::engine::track::metrics::{self, RunSummary};
+use crate::engine::track::{self, KalmanRuns, TrackRun, export};
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum KalmanMode {
-    On,
-    Off,
-    Both,
+/// `--kalman on|off|both`.
+fn kalman_runs() -> impl clap::builder::TypedValueParser<Value = KalmanRuns> {
+    clap::builder::PossibleValuesParser::new(["on", "off", "both"]).map(|s| match s.as_str() {
+        "on" => KalmanRuns::On,
+        "off" => KalmanRuns::Off,
+        _ => KalmanRuns::Both,
+    })
 }
 
 #[derive(Debug, clap::Args)]
@@ -29,8 +34,8 @@ pub struct Args {
     /// The project file (calibrated, with an initial pose).
     pub project: PathBuf,
     /// Run with the AR Kalman filter on, off, or both (same carved volumes).
-    #[arg(long, default_value = "both")]
-    pub kalman: KalmanMode,
+    #[arg(long, default_value = "both", value_parser = kalman_runs())]
+    pub kalman: KalmanRuns,
     /// Write the poses: `.csv` (per frame), `.json` (every run) or `.bvh` (Blender). With two
     /// runs, the filter-off run goes to `NAME_kalman_off.EXT`.
     #[arg(long)]
@@ -93,11 +98,6 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     let project = Project::load(&args.project)?;
     let filter = project.filter.clone();
     let pipeline = FramePipeline::new(project, &args.project)?;
-    let modes: &[bool] = match args.kalman {
-        KalmanMode::On => &[true],
-        KalmanMode::Off => &[false],
-        KalmanMode::Both => &[true, false],
-    };
     let show = !args.json;
     let progress = |done: usize, total: usize| {
         if show && (done.is_multiple_of(10) || done == total) {
@@ -108,7 +108,7 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     let runs = track::track(
         &pipeline,
         &filter,
-        modes,
+        args.kalman,
         &progress,
         &AtomicBool::new(false),
     )?;
@@ -124,50 +124,24 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     let shared = metrics::shared_low_match(&runs);
     let mut text = String::new();
     let mut runs_json = Vec::new();
-    for run in &runs {
-        let label = if run.kalman {
-            "Kalman on "
-        } else {
-            "Kalman off"
-        };
-        let low = run.frames.iter().skip(1).filter(|f| f.low_match).count();
-        let tally = run.reacquire_tally();
+    for summary in RunSummary::of_runs(&runs, truth.as_ref()) {
+        let tally = summary.reacquired;
         let mut entry = json!({
-            "kalman": run.kalman,
-            "frames": run.frames.len(),
-            "low_match_frames": low,
+            "kalman": summary.kalman,
+            "frames": summary.frames,
+            "low_match_frames": summary.low_match_frames,
             "reacquired_frames": tally.frames,
             "reacquired": {"left": tally.per_arm[0], "right": tally.per_arm[1]},
             "global_search_frames": tally.searched_frames,
-            "ms_per_frame": run.ms_per_frame(),
-            "fit_ms": run.fit_ms,
-            "filter_ms": run.filter_ms,
-            "pipeline_ms": run.pipeline_ms,
+            "ms_per_frame": summary.ms_per_frame,
+            "fit_ms": summary.fit_ms,
+            "filter_ms": summary.filter_ms,
+            "pipeline_ms": summary.pipeline_ms,
         });
-        text += &format!(
-            "{label}: {} frames, {low} low-match, {} re-acquired (searched {}), {:.2} ms per frame (fit {:.2}, filter {:.3})\n",
-            run.frames.len(),
-            tally.frames,
-            tally.searched_frames,
-            run.ms_per_frame(),
-            run.fit_ms,
-            run.filter_ms
-        );
-        if let Some(truth) = &truth {
-            let m = metrics::evaluate(run, truth, &shared);
-            text += &format!(
-                "  vs truth: elbow {:.2} cm mean / {:.2} max, wrist {:.2} cm mean / {:.2} max, angle RMSE {:.2} deg ({:.2} all), wrist on low-match frames {:.2} cm, lost {} frames (a wrist > {} cm off), waist {:.2} cm\n",
-                m.elbow_err_cm.mean,
-                m.elbow_err_cm.max,
-                m.wrist_err_cm.mean,
-                m.wrist_err_cm.max,
-                m.angle_rmse_deg,
-                m.angle_rmse_all_deg,
-                m.low_match_wrist_err_cm,
-                m.lost_frames,
-                metrics::LOST_WRIST_CM,
-                m.torso_err_cm.mean
-            );
+        text += &summary.line();
+        text.push('\n');
+        if let (Some(m), Some(line)) = (&summary.truth, summary.truth_line()) {
+            text += &format!("  {line}\n");
             entry["elbow_err_cm"] = json!(m.elbow_err_cm);
             entry["wrist_err_cm"] = json!(m.wrist_err_cm);
             entry["angle_rmse_deg"] = json!(m.angle_rmse_deg);

@@ -103,7 +103,7 @@ fn a_wrong_first_pose_is_recovered_within_a_few_frames() {
         let runs = track::track(
             &pipeline,
             &project.filter,
-            &[true],
+            track::KalmanRuns::On,
             &|_, _| {},
             &AtomicBool::new(false),
         )

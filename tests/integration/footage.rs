@@ -136,7 +136,7 @@ fn a_project_from_plain_image_folders_calibrates_carves_and_tracks_like_the_demo
     let runs = track::track(
         &pipeline,
         &filter,
-        &[true],
+        track::KalmanRuns::On,
         &|_, _| {},
         &AtomicBool::new(false),
     )

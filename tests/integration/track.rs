@@ -48,7 +48,7 @@ fn tracking_the_default_demo_meets_the_accuracy_targets() {
     let runs = track::track(
         &pipeline,
         &filter,
-        &[true, false],
+        track::KalmanRuns::Both,
         &|_, _| {},
         &AtomicBool::new(false),
     )
@@ -101,7 +101,7 @@ fn tracking_the_default_demo_meets_the_accuracy_targets() {
     let runs = track::track(
         &pipeline,
         &filter,
-        &[true, false],
+        track::KalmanRuns::Both,
         &|_, _| {},
         &AtomicBool::new(false),
     )
@@ -148,7 +148,7 @@ fn tracking_bad_input_gives_typed_errors() {
     let err = track::track(
         &pipeline,
         &filter,
-        &[true],
+        track::KalmanRuns::On,
         &|_, _| {},
         &AtomicBool::new(false),
     )
@@ -160,7 +160,7 @@ fn tracking_bad_input_gives_typed_errors() {
     let err = track::track(
         &pipeline,
         &filter,
-        &[true],
+        track::KalmanRuns::On,
         &|_, _| {},
         &AtomicBool::new(false),
     )

@@ -9,7 +9,7 @@
 use glam::DVec3;
 use serde::Serialize;
 
-use super::TrackRun;
+use super::{ReacquireTally, TrackFrame, TrackRun};
 use crate::engine::studio::truth::Truth;
 
 /// A frame is *lost* when a tracked wrist is further than this from the truth (cm): two
@@ -53,6 +53,18 @@ pub struct Metrics {
     pub lost_frames: usize,
     /// Mean distance of the tracked waist from the true one (cm).
     pub torso_err_cm: MeanMax,
+}
+
+/// The mean over both sides of a frame's elbow (`joint` 1) or wrist (2) error against the
+/// truth (cm); `None` without truth for that frame. The Track panel's error plot.
+pub fn frame_error_cm(frame: &TrackFrame, truth: &Truth, joint_index: usize) -> Option<f64> {
+    let name = if joint_index == 1 { "elbow" } else { "wrist" };
+    let mut sum = 0.0;
+    for (s, side) in ["left", "right"].iter().enumerate() {
+        let t = joint(truth, frame.index, &format!("{side}_{name}"))?;
+        sum += (DVec3::from(frame.joints_cm[s][joint_index]) - t).length();
+    }
+    Some(sum / 2.0)
 }
 
 fn joint(truth: &Truth, frame: usize, name: &str) -> Option<DVec3> {
@@ -137,4 +149,106 @@ pub fn shared_low_match(runs: &[TrackRun]) -> Vec<usize> {
     set.sort_unstable();
     set.dedup();
     set
+}
+
+/// What every front end reports of a run (the CLI's text and `--json`, the Track panel's
+/// summary, the workbench's status line): one computation, so they cannot disagree. The
+/// initial frame (the given pose) is in `frames` but in none of the counts or errors.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunSummary {
+    pub kalman: bool,
+    pub frames: usize,
+    pub low_match_frames: usize,
+    pub reacquired: ReacquireTally,
+    pub ms_per_frame: f64,
+    pub fit_ms: f64,
+    pub filter_ms: f64,
+    pub pipeline_ms: f64,
+    /// Against the studio's truth, when the project has one.
+    pub truth: Option<Metrics>,
+}
+
+impl RunSummary {
+    /// The summaries of runs over the same volumes (the low-match wrist error is over the
+    /// frames any of them flagged).
+    pub fn of_runs(runs: &[TrackRun], truth: Option<&Truth>) -> Vec<Self> {
+        let shared = shared_low_match(runs);
+        runs.iter()
+            .map(|run| Self {
+                kalman: run.kalman,
+                frames: run.frames.len(),
+                low_match_frames: run.frames.iter().skip(1).filter(|f| f.low_match).count(),
+                reacquired: run.reacquire_tally(),
+                ms_per_frame: run.ms_per_frame(),
+                fit_ms: run.fit_ms,
+                filter_ms: run.filter_ms,
+                pipeline_ms: run.pipeline_ms,
+                truth: truth.map(|t| evaluate(run, t, &shared)),
+            })
+            .collect()
+    }
+
+    /// "Kalman on" or "Kalman off".
+    pub fn label(&self) -> &'static str {
+        if self.kalman {
+            "Kalman on"
+        } else {
+            "Kalman off"
+        }
+    }
+
+    /// One line: frames, low-match and re-acquired frames, time per frame.
+    pub fn line(&self) -> String {
+        let t = &self.reacquired;
+        format!(
+            "{}: {} frames, {} low-match, {} re-acquired (left arm {}, right arm {}; searched {}), {:.2} ms per frame (fit {:.2}, filter {:.3})",
+            self.label(),
+            self.frames,
+            self.low_match_frames,
+            t.frames,
+            t.per_arm[0],
+            t.per_arm[1],
+            t.searched_frames,
+            self.ms_per_frame,
+            self.fit_ms,
+            self.filter_ms
+        )
+    }
+
+    /// The errors against the truth in one line, when there is truth.
+    pub fn truth_line(&self) -> Option<String> {
+        let m = self.truth.as_ref()?;
+        Some(format!(
+            "vs truth: elbow {:.2} cm mean / {:.2} max, wrist {:.2} cm mean / {:.2} max, angle RMSE {:.2} deg ({:.2} all), wrist on low-match frames {:.2} cm, lost {} frames (a wrist > {} cm off), waist {:.2} cm",
+            m.elbow_err_cm.mean,
+            m.elbow_err_cm.max,
+            m.wrist_err_cm.mean,
+            m.wrist_err_cm.max,
+            m.angle_rmse_deg,
+            m.angle_rmse_all_deg,
+            m.low_match_wrist_err_cm,
+            m.lost_frames,
+            LOST_WRIST_CM,
+            m.torso_err_cm.mean
+        ))
+    }
+
+    /// The short form for a status line: frames, low-match, re-acquired, and with truth the
+    /// mean elbow and wrist errors and the lost frames.
+    pub fn short(&self) -> String {
+        let mut text = format!(
+            "{}: {} frames, {} low-match, {} re-acquired",
+            self.label(),
+            self.frames,
+            self.low_match_frames,
+            self.reacquired.frames
+        );
+        if let Some(m) = &self.truth {
+            text += &format!(
+                ", elbow {:.2} / wrist {:.2} cm, {} lost",
+                m.elbow_err_cm.mean, m.wrist_err_cm.mean, m.lost_frames
+            );
+        }
+        text
+    }
 }

@@ -171,14 +171,118 @@ pub fn median(values: &mut [f64]) -> f64 {
     }
 }
 
-/// Tracks the pipeline's sequence with the filter on and/or off (`modes`).
+/// Which runs to track: the filter on, off, or both on the same carved volumes. The CLI's
+/// `--kalman`, the workbench's Track panel and the bench all choose with it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KalmanRuns {
+    On,
+    Off,
+    #[default]
+    Both,
+}
+
+impl KalmanRuns {
+    /// The filter setting of each run, in the order the runs come out (on first).
+    pub fn modes(self) -> &'static [bool] {
+        match self {
+            KalmanRuns::On => &[true],
+            KalmanRuns::Off => &[false],
+            KalmanRuns::Both => &[true, false],
+        }
+    }
+
+    /// The choice of the one run with the filter `on`.
+    pub fn only(on: bool) -> Self {
+        if on { KalmanRuns::On } else { KalmanRuns::Off }
+    }
+
+    /// Whether the run with the filter `on` is among these.
+    pub fn includes(self, on: bool) -> bool {
+        self.modes().contains(&on)
+    }
+}
+
+/// Tracks the pipeline's sequence with the filter on and/or off (`runs`).
 pub fn track(
     pipeline: &FramePipeline,
     filter: &PoseFilterConfig,
-    modes: &[bool],
+    runs: KalmanRuns,
     progress: &(dyn Fn(usize, usize) + Sync),
     cancel: &AtomicBool,
 ) -> Result<Vec<TrackRun>, TrackError> {
+    track_with(pipeline, filter, runs, Volumes::Carve, progress, cancel).map(|t| t.runs)
+}
+
+/// One frame's carved volume as the runs fit it: the person's hull (none when too few
+/// cameras could be used), the cameras left out, and the time it took.
+#[derive(Clone)]
+struct CarvedFrame {
+    hull: Option<Hull>,
+    faults: Vec<Fault>,
+    ms: f64,
+}
+
+/// The carved volumes of a tracking pass, kept so that a run asked for later (the
+/// workbench's Kalman toggle) fits exactly the volumes the first runs fitted, without
+/// decoding or carving again. Bounded by [`CarvedFrames::BUDGET_BYTES`]: a longer sequence
+/// is not kept (and is carved again when asked).
+#[derive(Clone)]
+pub struct CarvedFrames {
+    /// The first frame (the initial pose's).
+    first: usize,
+    frames: Vec<CarvedFrame>,
+}
+
+impl CarvedFrames {
+    /// What a pass may keep: 150 frames of the paper's grid take about 90 MB.
+    pub const BUDGET_BYTES: usize = 512 << 20;
+
+    /// Frames kept, from the initial frame on.
+    pub fn len(&self) -> usize {
+        self.frames.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.frames.is_empty()
+    }
+
+    fn bytes(frame: &CarvedFrame) -> usize {
+        frame.hull.as_ref().map_or(0, |h| {
+            let set = h.set.len().div_ceil(8);
+            set * (1 + usize::from(h.skin.is_some())) + 4 * h.occupied.len()
+        })
+    }
+}
+
+/// Where a tracking pass takes its carved volumes from.
+#[derive(Clone, Copy)]
+pub enum Volumes<'a> {
+    /// Decode, cut and carve every frame.
+    Carve,
+    /// The same, keeping the volumes (within [`CarvedFrames::BUDGET_BYTES`]) in
+    /// [`Tracked::carved`].
+    CarveAndKeep,
+    /// The volumes of an earlier pass over the same project (its frames from the same
+    /// initial frame on); frames it does not hold are carved.
+    Reuse(&'a CarvedFrames),
+}
+
+/// The runs of a pass, and its carved volumes when asked to keep them.
+pub struct Tracked {
+    pub runs: Vec<TrackRun>,
+    pub carved: Option<CarvedFrames>,
+}
+
+/// [`track`] with the carved volumes kept for, or taken from, another pass ([`Volumes`]).
+pub fn track_with(
+    pipeline: &FramePipeline,
+    filter: &PoseFilterConfig,
+    runs: KalmanRuns,
+    volumes: Volumes<'_>,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    cancel: &AtomicBool,
+) -> Result<Tracked, TrackError> {
     let project = &pipeline.project;
     let initial: InitialPose = project.initial_pose.ok_or(TrackError::NoInitialPose)?;
     let count = pipeline.frame_count();
@@ -190,30 +294,52 @@ pub fn track(
     let model = &project.model;
     let voxel_cm = project.grid.voxel_cm;
     let max_low = filter.max_predict_frames(project.fps.unwrap_or(DEFAULT_FPS));
+    let modes = runs.modes();
     let mut runners = modes
         .iter()
         .map(|&kalman| Runner::new(kalman, &initial, filter, voxel_cm))
         .collect::<Result<Vec<_>, FilterError>>()?;
     let total = count - initial.frame;
+    let reuse = match volumes {
+        Volumes::Reuse(c) if c.first == initial.frame => Some(c),
+        _ => None,
+    };
+    let mut kept = matches!(volumes, Volumes::CarveAndKeep).then(|| CarvedFrames {
+        first: initial.frame,
+        frames: Vec::with_capacity(total),
+    });
+    let mut kept_bytes = 0;
     let mut pipeline_ms = Vec::new();
     for index in initial.frame..count {
         if cancel.load(Ordering::Relaxed) {
             return Err(TrackError::Cancelled);
         }
-        let t = Instant::now();
-        let (hull, faults) = frame_hull(pipeline, index)?;
-        // The person is where the first run's torso was last (at the start: the initial pose).
-        let seed = runners
-            .first()
-            .and_then(|r| r.frames.last())
-            .map_or(initial.placement.position_cm, |f| f.placement.position_cm);
-        let hull = hull.map(|h| frame::person_hull(project, h, Some(DVec3::from_array(seed))));
-        pipeline_ms.push(t.elapsed().as_secs_f64() * 1e3);
-        let scorer = hull.as_ref().map(|h| frame::scorer_for(project, h));
+        let carved = match reuse.and_then(|c| c.frames.get(index - initial.frame)) {
+            Some(frame) => frame.clone(),
+            None => {
+                let t = Instant::now();
+                let (hull, faults) = frame_hull(pipeline, index)?;
+                // The person is where the first run's torso was last (at the start: the
+                // initial pose).
+                let seed = runners
+                    .first()
+                    .and_then(|r| r.frames.last())
+                    .map_or(initial.placement.position_cm, |f| f.placement.position_cm);
+                let hull =
+                    hull.map(|h| frame::person_hull(project, h, Some(DVec3::from_array(seed))));
+                CarvedFrame {
+                    hull,
+                    faults,
+                    ms: t.elapsed().as_secs_f64() * 1e3,
+                }
+            }
+        };
+        pipeline_ms.push(carved.ms);
+        let scorer = carved.hull.as_ref().map(|h| frame::scorer_for(project, h));
         let input = FrameInput {
             index,
             scorer,
-            faults,
+            faults: carved.faults.clone(),
         };
         if index == initial.frame {
             // The initial pose is every run's output, whatever its match: scored once.
@@ -241,10 +367,19 @@ pub fn track(
                 runner.track_frame(&input, project, max_low);
             }
         }
+        drop(input);
+        if let Some(k) = &mut kept {
+            kept_bytes += CarvedFrames::bytes(&carved);
+            if kept_bytes > CarvedFrames::BUDGET_BYTES {
+                kept = None;
+            } else {
+                k.frames.push(carved);
+            }
+        }
         progress(index - initial.frame + 1, total);
     }
     let pipeline_ms = median(&mut pipeline_ms);
-    Ok(runners
+    let runs = runners
         .into_iter()
         .zip(modes)
         .map(|(mut r, &kalman)| TrackRun {
@@ -254,7 +389,8 @@ pub fn track(
             frames: r.frames,
             pipeline_ms,
         })
-        .collect())
+        .collect();
+    Ok(Tracked { runs, carved: kept })
 }
 
 /// Whether the hull holds the whole person, so the torso can be fitted: an occlusion-aware
