@@ -8,10 +8,9 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use crate::engine::calib::{self, CalibReport};
-use crate::engine::camera::matrix_to_rows;
+use crate::engine::calib::CalibReport;
 use crate::engine::fsutil;
-use crate::engine::project::{Project, ProjectCamera};
+use crate::engine::project::Project;
 use crate::engine::studio::truth::Truth;
 use crate::engine::target::Target;
 
@@ -80,18 +79,13 @@ impl Document {
     /// Solves every camera from its clicks; a solved camera's matrix goes into the project
     /// (a camera without enough clicks keeps the matrix it has, e.g. an imported one).
     fn solve_all(&mut self) {
+        let config = self.project.calibration;
         self.calibration = self
             .project
-            .cameras
-            .iter()
-            .map(|cam| solve_camera(&self.project, &self.target, cam))
+            .solve_cameras(&self.target, &config)
+            .into_iter()
+            .map(|r| r.map_err(|e| e.to_string()))
             .collect();
-        for (cam, report) in self.project.cameras.iter_mut().zip(&self.calibration) {
-            if let Ok(r) = report {
-                cam.image_from_world = Some(matrix_to_rows(r.camera.image_from_world()));
-                cam.distortion = r.camera.distortion();
-            }
-        }
     }
 
     /// Changes the project through `change`, as one undoable step (merged with the previous
@@ -210,19 +204,4 @@ impl Document {
         // that the next open offers again, which loses nothing.
         let _ = std::fs::remove_file(autosave_path(&self.path));
     }
-}
-
-fn solve_camera(
-    project: &Project,
-    target: &Target,
-    cam: &ProjectCamera,
-) -> Result<CalibReport, String> {
-    calib::calibrate(
-        &cam.name,
-        cam.image_size_px,
-        target,
-        &cam.correspondences,
-        &project.calibration,
-    )
-    .map_err(|e| e.to_string())
 }

@@ -1,8 +1,10 @@
 //! `voxarm bench PROJECT`: times each stage over many frames after a warm-up, prints medians.
 //!
-//! Frames are decoded first (decoding is its own figure), then silhouettes, carving, the fit
-//! (from the filter's prediction, as tracking does) and the filter are timed per frame on the
-//! decoded images; `frame_ms` is their sum.
+//! Frames are decoded first (decoding is its own figure), then silhouettes, carving (with the
+//! person's part of the hull), the fit and the filter are timed per frame on the decoded
+//! images; `frame_ms` is their sum. The fit and filter are the tracker's own
+//! ([`crate::engine::track::Tracker`], Kalman on), over the sequence from the initial frame
+//! (the rest pose when the project has none), restarted at each pass.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -10,14 +12,12 @@ use std::time::Instant;
 use serde_json::json;
 
 use super::Outcome;
-use crate::engine::filter::PoseFilter;
-use crate::engine::fit;
+use glam::DVec3;
+
 use crate::engine::frame_cache::FrameCache;
 use crate::engine::pipeline::FramePipeline;
-use crate::engine::pose::BodyPose;
 use crate::engine::project::Project;
-use crate::engine::score::FrameScorer;
-use crate::engine::track::median;
+use crate::engine::track::{FrameInput, Tracker, frame, median};
 
 /// Frames run untimed first (caches, thread pool, page faults).
 const WARM_UP_FRAMES: usize = 3;
@@ -107,14 +107,26 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     if args.open {
         return run_open(args);
     }
-    let project = Project::load(&args.project)?;
+    let mut project = Project::load(&args.project)?;
+    // Without an initial pose the tracker starts from the rest pose, so the fit still runs.
+    if project.initial_pose.is_none() {
+        project.initial_pose = Some(project.rest_pose(0));
+    }
     let started = Instant::now();
     let pipeline = FramePipeline::new(project, &args.project)?;
     let setup_ms = ms_since(started);
+    let project = &pipeline.project;
     let count = pipeline.frame_count();
-    anyhow::ensure!(count > 0, "the project has no frames to time");
+    let first = project.initial_pose.map_or(0, |p| p.frame);
+    anyhow::ensure!(
+        count > first,
+        "the project has no frames from its initial frame {first} on to time"
+    );
     let n = args.frames.max(1);
-    let indices: Vec<usize> = (0..n + WARM_UP_FRAMES).map(|i| i % count).collect();
+    // The sequence from the initial frame, cycled: tracking restarts at each pass.
+    let indices: Vec<usize> = (0..n + WARM_UP_FRAMES)
+        .map(|i| first + i % (count - first))
+        .collect();
     let mut decode = Vec::new();
     let mut frames = Vec::new();
     for &i in &indices {
@@ -124,42 +136,40 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     }
     let (mut silhouette, mut carve, mut voxels) = (Vec::new(), Vec::new(), Vec::new());
     let (mut fit_ms, mut filter_ms, mut frame_ms) = (Vec::new(), Vec::new(), Vec::new());
-    // Fit and filter as tracking does: from the filter's prediction, starting at the
-    // initial pose (or the zero pose when the project has none).
-    let project = &pipeline.project;
-    let initial = project.initial_pose;
-    let mut placement = initial.map(|p| p.placement).unwrap_or_default();
-    let mut filter = PoseFilter::new(&project.filter)?;
-    filter.step(Some(initial.map_or([0.0; 8], |p| p.params_deg)));
-    for (k, images) in frames.iter().enumerate() {
+    // Fit and filter exactly as `voxarm track --kalman on` does (the same tracker).
+    let filter = project.filter.clone();
+    let mut tracker = Tracker::new(project, &filter, true)?;
+    for (k, (images, &index)) in frames.iter().zip(&indices).enumerate() {
+        if index == first && k > 0 {
+            tracker = Tracker::new(project, &filter, true)?;
+        }
         let t = Instant::now();
         let masks = pipeline.silhouettes(images)?;
         let s = ms_since(t);
         let t = Instant::now();
         let hull = pipeline.carve(&masks)?;
+        let seed = DVec3::from_array(tracker.position_cm());
+        let hull = frame::person_hull(project, hull, Some(seed));
         let c = ms_since(t);
+        let filters = tracker.times_ms().1.len();
         let t = Instant::now();
-        let start = filter.predict();
-        let p = ms_since(t);
-        let t = Instant::now();
-        let target = hull.skin.as_ref().unwrap_or(&hull.set);
-        let scorer = FrameScorer::new(&project.model, hull.grid, &hull.set, target);
-        let start = BodyPose {
-            placement,
-            params_deg: start,
+        let input = FrameInput {
+            index,
+            scorer: Some(frame::scorer_for(project, &hull)),
+            faults: Vec::new(),
         };
-        let result = fit::fit(&scorer, &start, &project.fit);
-        placement = result.placement;
-        let f = ms_since(t);
-        let t = Instant::now();
-        filter.step((!result.low_match).then_some(result.params_deg));
-        let k_ms = p + ms_since(t);
+        tracker.step(project, &input);
+        let step = ms_since(t);
+        // The filter's share of the step (none on the initial frame, which is evaluated);
+        // the rest is the fit.
+        let k_ms = tracker.times_ms().1.get(filters).copied().unwrap_or(0.0);
+        let f = step - k_ms;
         if k >= WARM_UP_FRAMES {
             silhouette.push(s);
             carve.push(c);
             fit_ms.push(f);
             filter_ms.push(k_ms);
-            frame_ms.push(s + c + f + k_ms);
+            frame_ms.push(s + c + step);
             voxels.push(hull.count() as f64);
         }
     }

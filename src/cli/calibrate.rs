@@ -11,7 +11,6 @@ use serde_json::json;
 
 use super::Outcome;
 use crate::engine::calib::{self, Method};
-use crate::engine::camera::matrix_to_rows;
 use crate::engine::project::Project;
 use crate::engine::studio::truth::Truth;
 use crate::engine::voxel::Grid;
@@ -56,18 +55,10 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     let mut cameras_json = Vec::new();
     let mut text = String::new();
     let mut failures = 0;
-    for cam in &mut project.cameras {
-        let report = calib::calibrate(
-            &cam.name,
-            cam.image_size_px,
-            &target,
-            &cam.correspondences,
-            &config,
-        );
+    let reports = project.solve_cameras(&target, &config);
+    for (cam, report) in project.cameras.iter().zip(reports) {
         match report {
             Ok(r) => {
-                cam.image_from_world = Some(matrix_to_rows(r.camera.image_from_world()));
-                cam.distortion = r.camera.distortion();
                 let c = r.camera.center_in_world();
                 let loo: Vec<Option<f64>> = r.points.iter().map(|p| p.loo_px).collect();
                 let truth_camera = truth

@@ -31,8 +31,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::calib::{CalibConfig, Correspondence};
-use super::camera::{Camera, CameraError, RadialDistortion, matrix_from_rows};
+use super::calib::{CalibConfig, CalibError, CalibReport, Correspondence, calibrate};
+use super::camera::{Camera, CameraError, RadialDistortion, matrix_from_rows, matrix_to_rows};
 use super::carve::CarveConfig;
 use super::filter::PoseFilterConfig;
 use super::fit::FitConfig;
@@ -449,6 +449,34 @@ impl Project {
             placement: TorsoPlacement::upright([centre(0), centre(1), g.origin_cm[2] + 20.0], 0.0),
             params_deg,
         }
+    }
+
+    /// Solves every camera from its clicks on `target` with `config`, each solved matrix
+    /// (and lens distortion) stored in the project; a camera that cannot be solved keeps the
+    /// matrix it has (e.g. an imported one). One report per camera, in order: what
+    /// `voxarm calibrate`, the workbench and the tests all call.
+    pub fn solve_cameras(
+        &mut self,
+        target: &Target,
+        config: &CalibConfig,
+    ) -> Vec<Result<CalibReport, CalibError>> {
+        self.cameras
+            .iter_mut()
+            .map(|cam| {
+                let report = calibrate(
+                    &cam.name,
+                    cam.image_size_px,
+                    target,
+                    &cam.correspondences,
+                    config,
+                );
+                if let Ok(r) = &report {
+                    cam.image_from_world = Some(matrix_to_rows(r.camera.image_from_world()));
+                    cam.distortion = r.camera.distortion();
+                }
+                report
+            })
+            .collect()
     }
 
     /// Every camera, calibrated; an error names the first that is not.

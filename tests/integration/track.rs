@@ -3,8 +3,6 @@
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
-use voxarm::engine::calib;
-use voxarm::engine::camera::matrix_to_rows;
 use voxarm::engine::pipeline::FramePipeline;
 use voxarm::engine::project::Project;
 use voxarm::engine::studio::truth::Truth;
@@ -14,16 +12,9 @@ use voxarm::engine::track::{self, TrackError, metrics};
 pub(crate) fn calibrate(path: &Path) -> Project {
     let mut project = Project::load(path).unwrap();
     let target = project.load_target(path).unwrap();
-    for cam in &mut project.cameras {
-        let r = calib::calibrate(
-            &cam.name,
-            cam.image_size_px,
-            &target,
-            &cam.correspondences,
-            &project.calibration,
-        )
-        .unwrap();
-        cam.image_from_world = Some(matrix_to_rows(r.camera.image_from_world()));
+    let config = project.calibration;
+    for report in project.solve_cameras(&target, &config) {
+        report.unwrap();
     }
     project.save(path).unwrap();
     project

@@ -45,8 +45,9 @@ pub mod frame;
 pub mod metrics;
 mod runner;
 
+pub use runner::FrameInput;
 pub use runner::{CHEST_YAW_MIN_DEG, REACQUIRE_AFTER_FRAMES, REACQUIRE_BELOW, REACQUIRE_MARGIN};
-use runner::{Found, FrameInput, Runner};
+use runner::{Found, Runner};
 
 #[derive(Debug, thiserror::Error)]
 pub enum TrackError {
@@ -214,6 +215,93 @@ pub fn track(
     track_with(pipeline, filter, runs, Volumes::Carve, progress, cancel).map(|t| t.runs)
 }
 
+/// One run's tracking, frame by frame, from the project's initial pose: what [`track_with`]
+/// drives for each run, and what `voxarm bench` times.
+pub struct Tracker {
+    runner: Runner,
+    kalman: bool,
+    initial: InitialPose,
+    /// [`PoseFilterConfig::max_predict_s`] in frames.
+    max_low: usize,
+}
+
+impl Tracker {
+    pub fn new(
+        project: &Project,
+        filter: &PoseFilterConfig,
+        kalman: bool,
+    ) -> Result<Self, TrackError> {
+        let initial = project.initial_pose.ok_or(TrackError::NoInitialPose)?;
+        let runner = Runner::new(kalman, &initial, filter, project.grid.voxel_cm)?;
+        Ok(Self {
+            runner,
+            kalman,
+            initial,
+            max_low: filter.max_predict_frames(project.fps.unwrap_or(DEFAULT_FPS)),
+        })
+    }
+
+    /// Where the person's waist was in the last frame (the initial pose's before the first):
+    /// the seed of the next frame's person hull.
+    pub fn position_cm(&self) -> [f64; 3] {
+        self.runner
+            .frames
+            .last()
+            .map_or(self.initial.placement.position_cm, |f| {
+                f.placement.position_cm
+            })
+    }
+
+    /// Tracks one frame (the initial frame takes the initial pose, whatever its match) and
+    /// returns it.
+    pub fn step(&mut self, project: &Project, input: &FrameInput<'_>) -> &TrackFrame {
+        if input.index == self.initial.frame {
+            let pose = BodyPose {
+                placement: self.initial.placement,
+                params_deg: self.initial.params_deg,
+            };
+            let first = input.scorer.as_ref().map(|s| Found {
+                result: fit::evaluate(s, &pose, &project.fit),
+                searched: [false; 2],
+                taken: [false; 2],
+                confidence: Some(frame::arm_confidence(s, &project.fit, &pose)),
+            });
+            self.runner
+                .push(input, pose, pose, first.as_ref(), &project.model);
+            if let Some(f) = self.runner.frames.last_mut() {
+                f.used_prediction = false;
+                if let Some(c) = first.as_ref().and_then(|found| found.confidence) {
+                    f.confidence = c;
+                }
+            }
+        } else {
+            self.runner.track_frame(input, project, self.max_low);
+        }
+        self.runner
+            .frames
+            .last()
+            .expect("every step records its frame")
+    }
+
+    /// The fit's times (ms, one per fitted frame) and the filter's (one per tracked frame
+    /// after the initial one) so far.
+    pub fn times_ms(&self) -> (&[f64], &[f64]) {
+        (&self.runner.fit_ms, &self.runner.filter_ms)
+    }
+
+    /// The run, with `pipeline_ms` as its decode + silhouettes + carve time.
+    pub fn finish(self, pipeline_ms: f64) -> TrackRun {
+        let mut r = self.runner;
+        TrackRun {
+            kalman: self.kalman,
+            fit_ms: median(&mut r.fit_ms),
+            filter_ms: median(&mut r.filter_ms),
+            frames: r.frames,
+            pipeline_ms,
+        }
+    }
+}
+
 /// One frame's carved volume as the runs fit it: the person's hull (none when too few
 /// cameras could be used), the cameras left out, and the time it took.
 #[derive(Clone)]
@@ -291,14 +379,11 @@ pub fn track_with(
             initial: initial.frame,
         });
     }
-    let model = &project.model;
-    let voxel_cm = project.grid.voxel_cm;
-    let max_low = filter.max_predict_frames(project.fps.unwrap_or(DEFAULT_FPS));
     let modes = runs.modes();
-    let mut runners = modes
+    let mut trackers = modes
         .iter()
-        .map(|&kalman| Runner::new(kalman, &initial, filter, voxel_cm))
-        .collect::<Result<Vec<_>, FilterError>>()?;
+        .map(|&kalman| Tracker::new(project, filter, kalman))
+        .collect::<Result<Vec<_>, TrackError>>()?;
     let total = count - initial.frame;
     let reuse = match volumes {
         Volumes::Reuse(c) if c.first == initial.frame => Some(c),
@@ -321,10 +406,9 @@ pub fn track_with(
                 let (hull, faults) = frame_hull(pipeline, index)?;
                 // The person is where the first run's torso was last (at the start: the
                 // initial pose).
-                let seed = runners
+                let seed = trackers
                     .first()
-                    .and_then(|r| r.frames.last())
-                    .map_or(initial.placement.position_cm, |f| f.placement.position_cm);
+                    .map_or(initial.placement.position_cm, Tracker::position_cm);
                 let hull =
                     hull.map(|h| frame::person_hull(project, h, Some(DVec3::from_array(seed))));
                 CarvedFrame {
@@ -341,31 +425,8 @@ pub fn track_with(
             scorer,
             faults: carved.faults.clone(),
         };
-        if index == initial.frame {
-            // The initial pose is every run's output, whatever its match: scored once.
-            let pose = BodyPose {
-                placement: initial.placement,
-                params_deg: initial.params_deg,
-            };
-            let first = input.scorer.as_ref().map(|s| Found {
-                result: fit::evaluate(s, &pose, &project.fit),
-                searched: [false; 2],
-                taken: [false; 2],
-                confidence: Some(frame::arm_confidence(s, &project.fit, &pose)),
-            });
-            for runner in &mut runners {
-                runner.push(&input, pose, pose, first.as_ref(), model);
-                if let Some(f) = runner.frames.last_mut() {
-                    f.used_prediction = false;
-                    if let Some(c) = first.as_ref().and_then(|found| found.confidence) {
-                        f.confidence = c;
-                    }
-                }
-            }
-        } else {
-            for runner in &mut runners {
-                runner.track_frame(&input, project, max_low);
-            }
+        for tracker in &mut trackers {
+            tracker.step(project, &input);
         }
         drop(input);
         if let Some(k) = &mut kept {
@@ -379,16 +440,9 @@ pub fn track_with(
         progress(index - initial.frame + 1, total);
     }
     let pipeline_ms = median(&mut pipeline_ms);
-    let runs = runners
+    let runs = trackers
         .into_iter()
-        .zip(modes)
-        .map(|(mut r, &kalman)| TrackRun {
-            kalman,
-            fit_ms: median(&mut r.fit_ms),
-            filter_ms: median(&mut r.filter_ms),
-            frames: r.frames,
-            pipeline_ms,
-        })
+        .map(|t| t.finish(pipeline_ms))
         .collect();
     Ok(Tracked { runs, carved: kept })
 }

@@ -35,11 +35,12 @@ pub(super) struct Runner {
     pub(super) filter_ms: Vec<f64>,
 }
 
-/// What the tracker saw in one frame, shared by the runs.
-pub(super) struct FrameInput<'a> {
-    pub(super) index: usize,
-    pub(super) scorer: Option<FrameScorer<'a>>,
-    pub(super) faults: Vec<Fault>,
+/// What the tracker sees of one frame, shared by the runs: its person hull's scorer (none
+/// when too few cameras could be used) and the cameras left out.
+pub struct FrameInput<'a> {
+    pub index: usize,
+    pub scorer: Option<FrameScorer<'a>>,
+    pub faults: Vec<Fault>,
 }
 
 impl Runner {
