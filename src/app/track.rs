@@ -21,7 +21,6 @@ use super::views::PART_COLOURS;
 use crate::engine::fault::FaultTally;
 use crate::engine::filter::{Coefficients, Order, PoseFilterConfig, SigmaV};
 use crate::engine::fit::FitConfig;
-use crate::engine::fsutil;
 use crate::engine::pipeline::FramePipeline;
 use crate::engine::pose::{PARAM_COUNT, PARAM_NAMES, TorsoPlacement};
 use crate::engine::project::Project;
@@ -48,23 +47,7 @@ const REACQUIRED_NAME: &str = "re-acquired";
 /// same frame show as two lines side by side instead of one over the other.
 const REACQUIRED_OFFSET: [f64; 2] = [-0.1, 0.1];
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ExportFormat {
-    Csv,
-    Json,
-    Bvh,
-    SummaryCsv,
-}
-
-impl ExportFormat {
-    pub fn extension(self) -> &'static str {
-        match self {
-            ExportFormat::Csv | ExportFormat::SummaryCsv => "csv",
-            ExportFormat::Json => "json",
-            ExportFormat::Bvh => "bvh",
-        }
-    }
-}
+pub use crate::engine::track::export::Format as ExportFormat;
 
 #[must_use]
 #[derive(Clone, Debug, PartialEq)]
@@ -639,17 +622,6 @@ pub fn export_run(
     format: ExportFormat,
     path: &Path,
 ) -> anyhow::Result<()> {
-    let text = match format {
-        ExportFormat::Csv => export::csv(run),
-        ExportFormat::SummaryCsv => export::summary_csv(run),
-        ExportFormat::Json => serde_json::to_string_pretty(run)?,
-        ExportFormat::Bvh => export::bvh(
-            run,
-            &project.model,
-            project.fps.unwrap_or(crate::engine::track::DEFAULT_FPS),
-        )
-        .write(),
-    };
-    fsutil::write_atomic(path, text.as_bytes())?;
+    export::write(std::slice::from_ref(run), project, format, path)?;
     Ok(())
 }

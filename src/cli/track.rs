@@ -13,7 +13,6 @@ use serde_json::json;
 
 use super::Outcome;
 use crate::engine::fault::FaultTally;
-use crate::engine::fsutil;
 use crate::engine::pipeline::FramePipeline;
 use crate::engine::project::Project;
 use crate::engine::studio::truth::Truth;
@@ -61,35 +60,23 @@ fn write_outputs(args: &Args, project: &Project, runs: &[TrackRun]) -> anyhow::R
     let Some(path) = &args.out else {
         return Ok(());
     };
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().to_lowercase())
-        .unwrap_or_default();
-    if ext == "json" {
-        let text = serde_json::to_string_pretty(runs)?;
-        fsutil::write_atomic(path, text.as_bytes())?;
+    let Some(format) = export::Format::of_path(path) else {
+        anyhow::bail!(
+            "--out {}: use a .csv, .json or .bvh file name",
+            path.display()
+        );
+    };
+    if format == export::Format::Json {
+        export::write(runs, project, format, path)?;
         return Ok(());
     }
-    for run in runs {
+    for (i, run) in runs.iter().enumerate() {
         let target = if run.kalman || runs.len() == 1 {
             path.clone()
         } else {
             with_suffix(path, "_kalman_off")
         };
-        let text = match ext.as_str() {
-            "csv" => export::csv(run),
-            "bvh" => export::bvh(
-                run,
-                &project.model,
-                project.fps.unwrap_or(crate::engine::track::DEFAULT_FPS),
-            )
-            .write(),
-            _ => anyhow::bail!(
-                "--out {}: use a .csv, .json or .bvh file name",
-                path.display()
-            ),
-        };
-        fsutil::write_atomic(&target, text.as_bytes())?;
+        export::write(&runs[i..=i], project, format, &target)?;
     }
     Ok(())
 }
@@ -117,8 +104,12 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     }
     write_outputs(args, &pipeline.project, &runs)?;
     if let Some(path) = &args.summary {
-        let run = &runs[0];
-        fsutil::write_atomic(path, export::summary_csv(run).as_bytes())?;
+        export::write(
+            &runs[..1],
+            &pipeline.project,
+            export::Format::SummaryCsv,
+            path,
+        )?;
     }
     let truth = Truth::load(&Project::resolve(&args.project, Path::new("truth.json"))).ok();
     let shared = metrics::shared_low_match(&runs);

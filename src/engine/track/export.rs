@@ -23,11 +23,75 @@ use std::fmt::Write as _;
 
 use glam::DVec3;
 
-use super::{TrackFrame, TrackRun};
+use std::path::Path;
+
+use super::{DEFAULT_FPS, TrackFrame, TrackRun};
 use crate::engine::bvh::{Bvh, Channel, Joint};
 use crate::engine::fault;
+use crate::engine::fsutil::{self, FsError};
 use crate::engine::model::ArmModel;
 use crate::engine::pose::{PARAM_NAMES, Side, TORSO_PARAM_NAMES};
+use crate::engine::project::Project;
+
+/// The file formats a run is exported in: what `voxarm track --out`, `--summary` and the
+/// Track panel's Export buttons write.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// One row per frame ([`csv`]).
+    Csv,
+    /// The runs as a JSON array of [`TrackRun`].
+    Json,
+    /// The motion for Blender and other animation tools ([`bvh`]).
+    Bvh,
+    /// Per frame the ratios and flags ([`summary_csv`]).
+    SummaryCsv,
+}
+
+impl Format {
+    pub fn extension(self) -> &'static str {
+        match self {
+            Format::Csv | Format::SummaryCsv => "csv",
+            Format::Json => "json",
+            Format::Bvh => "bvh",
+        }
+    }
+
+    /// The pose format a file name asks for (`.csv`, `.json`, `.bvh`, any case).
+    pub fn of_path(path: &Path) -> Option<Self> {
+        let ext = path.extension()?.to_string_lossy().to_lowercase();
+        match ext.as_str() {
+            "csv" => Some(Format::Csv),
+            "json" => Some(Format::Json),
+            "bvh" => Some(Format::Bvh),
+            _ => None,
+        }
+    }
+
+    /// The text of `runs` in this format. JSON holds every run; the other formats hold one
+    /// run each, so they take the first (write the others to files of their own).
+    pub fn text(self, runs: &[TrackRun], project: &Project) -> String {
+        let Some(run) = runs.first() else {
+            return String::new();
+        };
+        match self {
+            // Serialising plain numbers and strings cannot fail.
+            Format::Json => serde_json::to_string_pretty(runs).unwrap_or_default(),
+            Format::Csv => csv(run),
+            Format::SummaryCsv => summary_csv(run),
+            Format::Bvh => bvh(run, &project.model, project.fps.unwrap_or(DEFAULT_FPS)).write(),
+        }
+    }
+}
+
+/// Writes `runs` in `format` to `path` atomically (a temporary file, then a rename).
+pub fn write(
+    runs: &[TrackRun],
+    project: &Project,
+    format: Format,
+    path: &Path,
+) -> Result<(), FsError> {
+    fsutil::write_atomic(path, format.text(runs, project).as_bytes())
+}
 
 const PART_NAMES: [&str; 4] = [
     "left_upper_arm",
