@@ -15,7 +15,7 @@ use super::views::{PART_COLOURS, model_wireframe};
 use crate::engine::camera::Camera;
 use crate::engine::carve::{ArmVolume, CarveConfig, Hull, OutsidePolicy};
 use crate::engine::pose::{PARAM_COUNT, TorsoPlacement};
-use crate::engine::voxel::{Grid, VoxelSet};
+use crate::engine::voxel::Grid;
 
 /// Width of the settings column, points.
 const SIDE_WIDTH: f32 = 300.0;
@@ -343,31 +343,6 @@ fn rgba(c: Color32, alpha: u8) -> u32 {
     u32::from_le_bytes([c.r(), c.g(), c.b(), alpha])
 }
 
-/// Voxels of `set` with at least one empty 6-neighbour (the rest cannot be seen).
-pub fn surface_voxels(grid: &Grid, set: &VoxelSet, occupied: &[u32]) -> Vec<u32> {
-    let [nx, ny, nz] = grid.dims;
-    occupied
-        .iter()
-        .copied()
-        .filter(|&v| {
-            let [i, j, k] = grid.coords(v as usize);
-            let filled = |i: usize, j: usize, k: usize| set.contains(i + nx * (j + ny * k));
-            i == 0
-                || j == 0
-                || k == 0
-                || i + 1 == nx
-                || j + 1 == ny
-                || k + 1 == nz
-                || !filled(i - 1, j, k)
-                || !filled(i + 1, j, k)
-                || !filled(i, j - 1, k)
-                || !filled(i, j + 1, k)
-                || !filled(i, j, k - 1)
-                || !filled(i, j, k + 1)
-        })
-        .collect()
-}
-
 /// Height colour ramp: blue at the grid's bottom to warm at its top.
 fn height_colour(t: f32) -> Color32 {
     let t = t.clamp(0.0, 1.0);
@@ -380,7 +355,7 @@ fn height_colour(t: f32) -> Color32 {
 
 fn hull_voxels(hull: &Hull, colour: ColourBy) -> Vec<VoxelInstance> {
     let grid = &hull.grid;
-    let surface = surface_voxels(grid, &hull.set, &hull.occupied);
+    let surface = hull.surface();
     let nz = grid.dims[2].max(2) as f32 - 1.0;
     surface
         .iter()

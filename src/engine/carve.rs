@@ -163,6 +163,23 @@ impl Hull {
         self.occupied.len()
     }
 
+    /// The voxels an arm must explain: the skin voxels of an occlusion-aware carve, else the
+    /// whole hull ([`crate::engine::score::FrameScorer::new`]'s target).
+    pub fn arm_target(&self) -> &VoxelSet {
+        self.skin.as_ref().unwrap_or(&self.set)
+    }
+
+    /// The kept voxels with an empty 6-neighbour or on the grid's border: all that can be
+    /// seen of the hull (the Volume panel draws them), in the order of `occupied`.
+    pub fn surface(&self) -> Vec<u32> {
+        let inner = self.set.eroded(self.grid.dims);
+        self.occupied
+            .iter()
+            .copied()
+            .filter(|&v| !inner.contains(v as usize))
+            .collect()
+    }
+
     /// Axis-aligned bounds of the kept voxels (outer faces, world cm), `None` when empty.
     pub fn bbox_cm(&self) -> Option<[[f64; 3]; 2]> {
         let mut lo = [usize::MAX; 3];

@@ -210,4 +210,28 @@ mod tests {
         assert!(other.set.contains(grid.index(46, 5, 5)));
         assert!((pick.centroid_cm.x - 47.5).abs() < 1e-9);
     }
+
+    #[test]
+    fn the_surface_is_every_voxel_with_an_empty_neighbour_or_on_the_border() {
+        let grid = Grid {
+            origin_cm: [0.0; 3],
+            voxel_cm: 1.0,
+            dims: [6, 6, 6],
+        };
+        // A 3 x 3 x 3 block inside the grid, and a 2 x 2 x 1 slab on its border.
+        let mut voxels = Vec::new();
+        for k in 1..4 {
+            for j in 1..4 {
+                for i in 1..4 {
+                    voxels.push([i, j, k]);
+                }
+            }
+        }
+        voxels.extend([[4, 4, 5], [5, 4, 5], [4, 5, 5], [5, 5, 5]]);
+        let hull = hull_of(grid, &voxels);
+        let surface = hull.surface();
+        assert_eq!(surface.len(), 26 + 4, "all but the block's centre");
+        assert!(!surface.contains(&(grid.index(2, 2, 2) as u32)));
+        assert!(surface.contains(&(grid.index(5, 5, 5) as u32)));
+    }
 }

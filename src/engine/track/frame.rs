@@ -61,13 +61,8 @@ pub fn person_hull(project: &Project, hull: Hull, seed_cm: Option<DVec3>) -> Hul
 
 /// The scorer of a hull with the project's weights.
 pub fn scorer_for<'a>(project: &'a Project, hull: &'a Hull) -> FrameScorer<'a> {
-    FrameScorer::new(
-        &project.model,
-        hull.grid,
-        &hull.set,
-        hull.skin.as_ref().unwrap_or(&hull.set),
-    )
-    .with_weights(project.fit.weights)
+    FrameScorer::new(&project.model, hull.grid, &hull.set, hull.arm_target())
+        .with_weights(project.fit.weights)
 }
 
 /// How well a pose fits one frame.
