@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use crate::engine::calib::CalibReport;
+use crate::engine::change::Change;
 use crate::engine::fsutil;
 use crate::engine::project::Project;
 use crate::engine::studio::truth::Truth;
@@ -37,6 +38,10 @@ pub struct Document {
     pub truth: Option<Truth>,
     /// Bumped by every change of `project` (edits, undo, redo).
     pub generation: u64,
+    /// Bumped only by the changes the current frame's volume depends on
+    /// ([`Change::volume`]): the frame worker's key, so a pose or fit edit does not cut and
+    /// carve again.
+    pub frame_generation: u64,
     undo: Vec<Project>,
     redo: Vec<Project>,
     last_edit: Option<(String, Instant)>,
@@ -64,6 +69,7 @@ impl Document {
             calibration: Vec::new(),
             truth,
             generation: 0,
+            frame_generation: 0,
             undo: Vec::new(),
             redo: Vec::new(),
             last_edit: None,
@@ -88,6 +94,21 @@ impl Document {
             .collect();
     }
 
+    /// Solves the cameras `which` again (the others keep their solve).
+    fn solve_some(&mut self, which: &[usize]) {
+        let config = self.project.calibration;
+        self.calibration
+            .resize_with(self.project.cameras.len(), || {
+                Err("not solved yet".to_string())
+            });
+        for &i in which {
+            self.calibration[i] = self
+                .project
+                .solve_camera(i, &self.target, &config)
+                .map_err(|e| e.to_string());
+        }
+    }
+
     /// Changes the project through `change`, as one undoable step (merged with the previous
     /// step when it has the same `key` and follows within [`MERGE_WINDOW`]).
     pub fn edit(&mut self, key: &str, change: impl FnOnce(&mut Project)) {
@@ -96,6 +117,8 @@ impl Document {
         if self.project == before {
             return;
         }
+        let touched = Change::between(&before, &self.project);
+        self.changed(&before, &touched);
         let now = Instant::now();
         let merge = self
             .last_edit
@@ -109,11 +132,22 @@ impl Document {
         }
         self.redo.clear();
         self.last_edit = Some((key.to_string(), now));
-        self.changed();
     }
 
-    fn changed(&mut self) {
-        self.solve_all();
+    /// After `project` changed from `before` by `touched`: the cameras whose clicks changed
+    /// are solved again, and the frame generation moves when the volume depends on the
+    /// change (a solved camera's new matrix included).
+    fn changed(&mut self, before: &Project, touched: &Change) {
+        self.solve_some(&touched.solve);
+        let matrices_moved = self
+            .project
+            .cameras
+            .iter()
+            .zip(&before.cameras)
+            .any(|(a, b)| a.image_from_world != b.image_from_world || a.distortion != b.distortion);
+        if touched.volume || matrices_moved || self.project.cameras.len() != before.cameras.len() {
+            self.frame_generation += 1;
+        }
         self.generation += 1;
     }
 
@@ -129,10 +163,11 @@ impl Document {
         let Some(previous) = self.undo.pop() else {
             return false;
         };
-        self.redo
-            .push(std::mem::replace(&mut self.project, previous));
+        let touched = Change::between(&self.project, &previous);
+        let before = std::mem::replace(&mut self.project, previous);
         self.last_edit = None;
-        self.changed();
+        self.changed(&before, &touched);
+        self.redo.push(before);
         true
     }
 
@@ -140,9 +175,11 @@ impl Document {
         let Some(next) = self.redo.pop() else {
             return false;
         };
-        self.undo.push(std::mem::replace(&mut self.project, next));
+        let touched = Change::between(&self.project, &next);
+        let before = std::mem::replace(&mut self.project, next);
         self.last_edit = None;
-        self.changed();
+        self.changed(&before, &touched);
+        self.undo.push(before);
         true
     }
 
@@ -169,6 +206,7 @@ impl Document {
         self.saved = self.project.clone();
         self.path = path;
         self.generation += 1;
+        self.frame_generation += 1;
         Ok(())
     }
 

@@ -13,7 +13,6 @@ use std::hash::{Hash, Hasher};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, Sender, TryRecvError, channel};
-use std::time::Instant;
 
 use image::RgbImage;
 
@@ -21,7 +20,7 @@ use crate::engine::carve::{Blame, Hull};
 use crate::engine::fault::{Fault, FaultKind};
 use crate::engine::frame_cache::FrameCache;
 use crate::engine::mask::Mask;
-use crate::engine::pipeline::{FrameMasks, FramePipeline, MIN_CARVE_VIEWS, PipelineError};
+use crate::engine::pipeline::{FrameMasks, FramePipeline, MIN_CARVE_VIEWS, PipelineError, Recut};
 use crate::engine::project::Project;
 
 /// What the UI asks for.
@@ -29,7 +28,8 @@ pub struct Request {
     pub project: Project,
     pub path: PathBuf,
     pub frame: usize,
-    /// The document generation the project comes from (to match answers to requests).
+    /// The document's frame generation the project comes from (to match answers to
+    /// requests; a pose or fit edit does not move it).
     pub generation: u64,
 }
 
@@ -47,6 +47,7 @@ pub struct FrameData {
     /// Cameras left out of the carve, and why (empty on a clean frame).
     pub faults: Vec<Fault>,
     pub silhouette_ms: f64,
+    /// Carve and blame.
     pub carve_ms: f64,
 }
 
@@ -251,34 +252,22 @@ fn process(cache: &mut Cache, request: Request) -> Result<FrameData, String> {
             .cloned()
             .unwrap_or_else(|| vec![None; images.len()]),
     };
-    let t = Instant::now();
     let usable: Vec<Option<&RgbImage>> = images
         .iter()
         .zip(&load_faults)
         .map(|(image, fault)| fault.is_none().then_some(image))
         .collect();
-    let masks = pipeline
-        .silhouettes_tolerant(&usable)
-        .map_err(|e| e.to_string())?;
-    let silhouette_ms = t.elapsed().as_secs_f64() * 1e3;
-    let t = Instant::now();
     let faults = load_faults
         .iter()
         .zip(&pipeline.project.cameras)
         .filter_map(|(f, cam)| f.map(|kind| Fault::new(cam.name.clone(), kind)))
         .collect();
-    let outcome = pipeline
-        .carve_tolerant(masks, faults)
-        .map_err(|e| e.to_string())?;
-    let carve_ms = t.elapsed().as_secs_f64() * 1e3;
-    let blame = if outcome.hull.is_some() {
-        pipeline
-            .carver
-            .blame_partial(&outcome.views(), &pipeline.project.carve)
-            .map_err(|e| e.to_string())?
-    } else {
-        Vec::new()
-    };
+    let Recut {
+        outcome,
+        blame,
+        silhouette_ms,
+        carve_ms,
+    } = pipeline.recut(&usable, faults).map_err(|e| e.to_string())?;
     let needed = pipeline.project.carve.min_views.max(MIN_CARVE_VIEWS);
     let hull = outcome.hull.ok_or_else(|| {
         format!(

@@ -320,7 +320,7 @@ impl WorkbenchApp {
     pub fn frame_is_current(&self) -> bool {
         match (&self.doc, &self.frame_data) {
             (Some(doc), Some(d)) => {
-                d.generation == doc.generation && d.frame == self.timeline.frame
+                d.generation == doc.frame_generation && d.frame == self.timeline.frame
             }
             _ => false,
         }
@@ -431,14 +431,15 @@ impl WorkbenchApp {
         if doc.project.frame_count == 0 {
             return;
         }
-        let wanted = (doc.generation, self.timeline.frame);
+        // Keyed by the frame generation: a pose, model or fit edit keeps the volume.
+        let wanted = (doc.frame_generation, self.timeline.frame);
         let have = self.frame_data.as_ref().map(|d| (d.generation, d.frame));
         if have != Some(wanted) {
             self.worker.request(Request {
                 project: doc.project.clone(),
                 path: doc.path.clone(),
                 frame: self.timeline.frame,
-                generation: doc.generation,
+                generation: doc.frame_generation,
             });
         }
         if self.worker.is_busy() {

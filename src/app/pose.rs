@@ -16,7 +16,7 @@ use crate::engine::fit::{self, FitResult};
 use crate::engine::model::{ArmModel, Part};
 use crate::engine::pose::PARAM_NAMES;
 use crate::engine::project::{InitialPose, Project};
-use crate::engine::score::FrameScorer;
+use crate::engine::score::{FrameScorer, HullIndex};
 use crate::engine::track::REACQUIRE_BELOW;
 use crate::engine::track::frame::{self as frame_pose, FramePoseError, PoseCheck};
 
@@ -127,6 +127,9 @@ pub struct PosePanel {
     pub auto_job: Option<Job<AutoFound>>,
     /// The last per-arm confidence (left, right), recomputed only when its key changes.
     confidence: Option<(ConfidenceKey, [f64; 2])>,
+    /// The shown frame's hull index (by the frame data's generation and frame), so a pose
+    /// edit only re-scores.
+    hull_index: Option<((u64, usize), HullIndex)>,
 }
 
 impl Default for PosePanel {
@@ -136,6 +139,7 @@ impl Default for PosePanel {
             view: MaskView::ImageOnly,
             auto_job: None,
             confidence: None,
+            hull_index: None,
         }
     }
 }
@@ -280,6 +284,7 @@ impl PosePanel {
     pub fn forget_project(&mut self) {
         self.auto_job = None;
         self.confidence = None;
+        self.hull_index = None;
     }
 
     /// The Auto button, or the running job with Cancel; true when Auto was clicked.
@@ -313,7 +318,8 @@ impl PosePanel {
         if self.auto_job.is_some() {
             return Err("the automatic pose is already running".into());
         }
-        let Some(data) = data.filter(|d| d.frame == frame && d.generation == doc.generation) else {
+        let Some(data) = data.filter(|d| d.frame == frame && d.generation == doc.frame_generation)
+        else {
             return Err(
                 "Auto needs the carved volume of this frame: wait for it (status bar)".into(),
             );
@@ -399,8 +405,13 @@ impl PosePanel {
         {
             return Some(c);
         }
-        let scorer = frame_pose::scorer_for(&doc.project, hull);
-        let c = frame_pose::arm_confidence(&scorer, &doc.project.fit, &pose.body());
+        let hull_key = (data.generation, data.frame);
+        let index = match self.hull_index.take() {
+            Some((k, index)) if k == hull_key => index,
+            _ => HullIndex::new(&hull.grid, &hull.set),
+        };
+        let c = frame_pose::pose_confidence(&doc.project, hull, &index, &pose.body());
+        self.hull_index = Some((hull_key, index));
         self.confidence = Some((key, c));
         Some(c)
     }

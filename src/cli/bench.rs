@@ -14,9 +14,13 @@ use serde_json::json;
 use super::Outcome;
 use glam::DVec3;
 
+use crate::engine::change::Change;
+use crate::engine::fault::Fault;
 use crate::engine::frame_cache::FrameCache;
 use crate::engine::pipeline::FramePipeline;
 use crate::engine::project::Project;
+use crate::engine::score::HullIndex;
+use crate::engine::silhouette::Threshold;
 use crate::engine::track::{FrameInput, Tracker, frame, median};
 
 /// Frames run untimed first (caches, thread pool, page faults).
@@ -34,6 +38,12 @@ pub struct Args {
     /// cache; reports the process's peak memory.
     #[arg(long)]
     pub open: bool,
+    /// Time edits instead, through the workbench's engine path, on the initial frame (frame 0
+    /// without one): a threshold edit (re-cut and re-carve of the decoded frame), a pose edit
+    /// (the pose re-scored against the volume) and a click edit (its camera solved again);
+    /// medians of `--frames` edits each.
+    #[arg(long)]
+    pub edits: bool,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -103,9 +113,121 @@ fn run_open(args: &Args) -> anyhow::Result<Outcome> {
     })
 }
 
+/// Edits timed as the workbench makes them: the project cloned (the undo step), the change
+/// found ([`Change::between`]), then only its consumer's work.
+fn run_edits(args: &Args) -> anyhow::Result<Outcome> {
+    let mut project = Project::load(&args.project)?;
+    if project.initial_pose.is_none() {
+        project.initial_pose = Some(project.rest_pose(0));
+    }
+    let target = project.load_target(&args.project)?;
+    let mut pipeline = FramePipeline::new(project.clone(), &args.project)?;
+    let frame = project.initial_pose.map_or(0, |p| p.frame);
+    // Decoded once, as the workbench's frame cache holds the frame shown.
+    let loaded = pipeline.load_frame_tolerant(frame)?;
+    let images: Vec<Option<&image::RgbImage>> = loaded.iter().map(|l| l.as_ref().ok()).collect();
+    let load_faults = || {
+        loaded
+            .iter()
+            .zip(&project.cameras)
+            .filter_map(|(l, cam)| l.as_ref().err().map(|&k| Fault::new(cam.name.clone(), k)))
+            .collect::<Vec<_>>()
+    };
+    let n = args.frames.max(1);
+    let base = pipeline.project.silhouette.difference.threshold;
+    let base_levels = match base {
+        Threshold::Levels(v) => v,
+        Threshold::Auto => 40.0,
+    };
+    let mut threshold = Vec::new();
+    let mut current = project.clone();
+    let mut hull = None;
+    for k in 0..n + WARM_UP_FRAMES {
+        let t = Instant::now();
+        let mut edited = current.clone();
+        edited.silhouette.difference.threshold = Threshold::Levels(base_levels + (k % 2) as f64);
+        let change = Change::between(&current, &edited);
+        if change.volume {
+            pipeline.reconfigure(edited.clone())?;
+            hull = pipeline.recut(&images, load_faults())?.outcome.hull;
+        }
+        current = edited;
+        if k >= WARM_UP_FRAMES {
+            threshold.push(ms_since(t));
+        }
+    }
+    let hull = hull.ok_or_else(|| {
+        anyhow::anyhow!("frame {frame} has no volume to score a pose on: check the silhouettes")
+    })?;
+    // Kept with the frame shown, as the Pose panel keeps it.
+    let index = HullIndex::new(&hull.grid, &hull.set);
+    let mut pose = Vec::new();
+    for k in 0..n + WARM_UP_FRAMES {
+        let t = Instant::now();
+        let mut edited = current.clone();
+        if let Some(p) = &mut edited.initial_pose {
+            p.params_deg[3] += if k % 2 == 0 { 1.0 } else { -1.0 };
+        }
+        let change = Change::between(&current, &edited);
+        if change.pose && !change.volume {
+            let body = edited.initial_pose.map(|p| p.body()).unwrap_or_default();
+            std::hint::black_box(frame::pose_confidence(&edited, &hull, &index, &body));
+        }
+        current = edited;
+        if k >= WARM_UP_FRAMES {
+            pose.push(ms_since(t));
+        }
+    }
+    let clicked = current
+        .cameras
+        .iter()
+        .position(|c| !c.correspondences.is_empty())
+        .ok_or_else(|| anyhow::anyhow!("no camera has clicks to time a click edit on"))?;
+    let mut click = Vec::new();
+    let config = current.calibration;
+    for k in 0..n + WARM_UP_FRAMES {
+        let t = Instant::now();
+        let mut edited = current.clone();
+        edited.cameras[clicked].correspondences[0].pixel_px[0] +=
+            if k % 2 == 0 { 0.5 } else { -0.5 };
+        let change = Change::between(&current, &edited);
+        for &i in &change.solve {
+            // A camera with too few clicks keeps its matrix, as in the workbench.
+            let _ = edited.solve_camera(i, &target, &config);
+        }
+        current = edited;
+        if k >= WARM_UP_FRAMES {
+            click.push(ms_since(t));
+        }
+    }
+    let (threshold_ms, pose_ms, click_ms) = (
+        median(&mut threshold),
+        median(&mut pose),
+        median(&mut click),
+    );
+    let text = format!(
+        "median of {n} edits on frame {frame}: threshold {threshold_ms:.2} ms (re-cut + re-carve), pose {pose_ms:.2} ms (re-score), click {click_ms:.2} ms (camera '{}' solved again)\n",
+        current.cameras[clicked].name
+    );
+    Ok(Outcome {
+        json: json!({
+            "edits": n,
+            "frame": frame,
+            "threshold_edit_ms": threshold_ms,
+            "pose_edit_ms": pose_ms,
+            "click_edit_ms": click_ms,
+        }),
+        text,
+        exit_code: 0,
+    })
+}
+
 pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     if args.open {
         return run_open(args);
+    }
+    if args.edits {
+        return run_edits(args);
     }
     let mut project = Project::load(&args.project)?;
     // Without an initial pose the tracker starts from the rest pose, so the fit still runs.

@@ -15,6 +15,7 @@ pub mod bvh;
 pub mod calib;
 pub mod camera;
 pub mod carve;
+pub mod change;
 pub mod export;
 pub mod fault;
 pub mod filter;

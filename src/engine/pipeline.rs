@@ -20,7 +20,7 @@ pub mod clean_plate;
 mod tolerant;
 
 pub use tolerant::{
-    BLACK_LEVEL_MAX, BLACK_SHARE, FrameOutcome, MIN_CARVE_VIEWS, is_black, silhouette_fault,
+    BLACK_LEVEL_MAX, BLACK_SHARE, FrameOutcome, MIN_CARVE_VIEWS, Recut, is_black, silhouette_fault,
 };
 
 /// Frames sampled for a median background when a camera has no background image.
@@ -247,20 +247,37 @@ impl FramePipeline {
         if geometry_changed {
             self.carver = Carver::new(self.project.grid, self.project.solved_cameras()?)?;
         }
-        let cutters_changed = geometry_changed
-            || old.silhouette != self.project.silhouette
-            || old.carve.volume != self.project.carve.volume
-            || old.frame_count != self.project.frame_count
-            || old
-                .cameras
-                .iter()
-                .zip(&self.project.cameras)
-                .any(|(a, b)| a.silhouette != b.silhouette || a.images != b.images);
-        if cutters_changed {
+        // A camera's background comes from its images (or the median of its frames): only a
+        // change of those, or a volume mode that now needs a background, loads it again;
+        // settings alone are taken in place.
+        let reload: Vec<bool> = (0..self.project.cameras.len())
+            .map(|c| {
+                let (a, b) = (old.cameras.get(c), &self.project.cameras[c]);
+                geometry_changed
+                    || old.frame_count != self.project.frame_count
+                    || a.is_none_or(|a| a.images != b.images)
+                    || (old.carve.volume != self.project.carve.volume
+                        && self.project.carve.volume == ArmVolume::OcclusionAware)
+            })
+            .collect();
+        if self.cutters.len() != reload.len() || reload.iter().all(|&r| r) {
             self.cutters = (0..self.project.cameras.len())
                 .into_par_iter()
                 .map(|c| self.cutter(c))
                 .collect::<Result<_, _>>()?;
+            return Ok(());
+        }
+        for (c, &reload) in reload.iter().enumerate() {
+            let cam = &self.project.cameras[c];
+            let config = self.project.silhouette.with_overrides(&cam.silhouette);
+            if reload {
+                self.cutters[c] = self.cutter(c)?;
+            } else if *self.cutters[c].config() != config {
+                // A mode that needs a background this cutter lacks: build it anew.
+                if self.cutters[c].reconfigure(config).is_err() {
+                    self.cutters[c] = self.cutter(c)?;
+                }
+            }
         }
         Ok(())
     }

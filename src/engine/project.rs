@@ -460,23 +460,31 @@ impl Project {
         target: &Target,
         config: &CalibConfig,
     ) -> Vec<Result<CalibReport, CalibError>> {
-        self.cameras
-            .iter_mut()
-            .map(|cam| {
-                let report = calibrate(
-                    &cam.name,
-                    cam.image_size_px,
-                    target,
-                    &cam.correspondences,
-                    config,
-                );
-                if let Ok(r) = &report {
-                    cam.image_from_world = Some(matrix_to_rows(r.camera.image_from_world()));
-                    cam.distortion = r.camera.distortion();
-                }
-                report
-            })
+        (0..self.cameras.len())
+            .map(|i| self.solve_camera(i, target, config))
             .collect()
+    }
+
+    /// [`Self::solve_cameras`] for camera `index` alone (an edit of its clicks).
+    pub fn solve_camera(
+        &mut self,
+        index: usize,
+        target: &Target,
+        config: &CalibConfig,
+    ) -> Result<CalibReport, CalibError> {
+        let cam = &mut self.cameras[index];
+        let report = calibrate(
+            &cam.name,
+            cam.image_size_px,
+            target,
+            &cam.correspondences,
+            config,
+        );
+        if let Ok(r) = &report {
+            cam.image_from_world = Some(matrix_to_rows(r.camera.image_from_world()));
+            cam.distortion = r.camera.distortion();
+        }
+        report
     }
 
     /// Every camera, calibrated; an error names the first that is not.

@@ -29,6 +29,8 @@
 //! [`MIN_INSIDE_SHARE`] of its samples inside the grid cannot be judged and counts as
 //! unmatched.
 
+use std::borrow::Cow;
+
 use glam::{DMat3, DVec3};
 use serde::{Deserialize, Serialize};
 
@@ -155,6 +157,33 @@ impl Lattices {
     }
 }
 
+/// What scoring needs of a hull beyond its voxels, computed once per hull: a pose edit in the
+/// workbench re-scores against the same hull without redoing it
+/// ([`FrameScorer::with_index`]).
+#[derive(Clone, Debug)]
+pub struct HullIndex {
+    /// Linear indices of the hull's voxels.
+    occupied: Vec<u32>,
+    /// Their centres (world cm), in the same order.
+    centres: Vec<DVec3>,
+    /// The hull eroded once and twice (6-neighbourhood).
+    eroded: [VoxelSet; 2],
+}
+
+impl HullIndex {
+    pub fn new(grid: &Grid, hull: &VoxelSet) -> Self {
+        let occupied: Vec<u32> = hull.indices().map(|i| i as u32).collect();
+        let once = hull.eroded(grid.dims);
+        let twice = once.eroded(grid.dims);
+        let centres = grid.centers_of(&occupied);
+        Self {
+            occupied,
+            centres,
+            eroded: [once, twice],
+        }
+    }
+}
+
 /// Scores poses against one carved volume.
 pub struct FrameScorer<'a> {
     pub model: &'a ArmModel,
@@ -162,12 +191,8 @@ pub struct FrameScorer<'a> {
     pub weights: ScoreWeights,
     hull: &'a VoxelSet,
     target: &'a VoxelSet,
-    /// Linear indices of the hull's voxels.
-    occupied: Vec<u32>,
-    /// Their centres (world cm), in the same order.
-    centres: Vec<DVec3>,
-    /// The hull eroded once and twice (6-neighbourhood).
-    eroded: [VoxelSet; 2],
+    /// What the scorer keeps of the hull (its own, or one kept with the hull).
+    index: Cow<'a, HullIndex>,
     /// The grid's origin and 1 / its voxel size, for [`Self::voxel`].
     origin: DVec3,
     per_voxel: f64,
@@ -183,6 +208,28 @@ impl<'a> FrameScorer<'a> {
     /// `hull`: every carved voxel; `target`: the voxels an arm must explain (the skin voxels
     /// of an occlusion-aware carve, else the hull again).
     pub fn new(model: &'a ArmModel, grid: Grid, hull: &'a VoxelSet, target: &'a VoxelSet) -> Self {
+        let index = Cow::Owned(HullIndex::new(&grid, hull));
+        Self::with_index_cow(model, grid, hull, target, index)
+    }
+
+    /// [`Self::new`] with the hull's [`HullIndex`] computed beforehand (it must be `hull`'s).
+    pub fn with_index(
+        model: &'a ArmModel,
+        grid: Grid,
+        hull: &'a VoxelSet,
+        target: &'a VoxelSet,
+        index: &'a HullIndex,
+    ) -> Self {
+        Self::with_index_cow(model, grid, hull, target, Cow::Borrowed(index))
+    }
+
+    fn with_index_cow(
+        model: &'a ArmModel,
+        grid: Grid,
+        hull: &'a VoxelSet,
+        target: &'a VoxelSet,
+        index: Cow<'a, HullIndex>,
+    ) -> Self {
         let s = grid.voxel_cm;
         let arms = Part::ALL.map(|p| Lattices {
             fine: model.part_samples(p, s),
@@ -203,19 +250,13 @@ impl<'a> FrameScorer<'a> {
             fine: model.body.shell_samples(s.max(1.0)),
             coarse: model.body.shell_samples(body_spacing),
         };
-        let occupied: Vec<u32> = hull.indices().map(|i| i as u32).collect();
-        let once = hull.eroded(grid.dims);
-        let twice = once.eroded(grid.dims);
-        let centres = grid.centers_of(&occupied);
         Self {
             model,
             grid,
             weights: ScoreWeights::default(),
             hull,
             target,
-            occupied,
-            centres,
-            eroded: [once, twice],
+            index,
             origin: DVec3::from(grid.origin_cm),
             per_voxel: 1.0 / grid.voxel_cm,
             arms,
@@ -367,8 +408,8 @@ impl<'a> FrameScorer<'a> {
                 if self.hull.contains(v) {
                     c.hit += 1;
                     c.depth += 1
-                        + usize::from(self.eroded[0].contains(v))
-                        + usize::from(self.eroded[1].contains(v));
+                        + usize::from(self.index.eroded[0].contains(v))
+                        + usize::from(self.index.eroded[1].contains(v));
                 } else {
                     c.miss += 1;
                 }
@@ -401,7 +442,7 @@ impl<'a> FrameScorer<'a> {
         // torso's: one dot product rejects it.
         let up = placement.world_from_torso_rotation() * DVec3::Z;
         let lowest = self.model.body.trunk.z_cm[0] - EXPLAINED_MARGIN_CM;
-        for (&v, &c) in self.occupied.iter().zip(&self.centres) {
+        for (&v, &c) in self.index.occupied.iter().zip(&self.index.centres) {
             let d = c - o;
             if d.dot(up) < lowest {
                 continue;
@@ -443,7 +484,7 @@ impl<'a> FrameScorer<'a> {
             let b = pose.origin_cm + pose.rotation * DVec3::new(0.0, 0.0, -self.model.length_cm(p));
             (a.min(b) - DVec3::splat(r), a.max(b) + DVec3::splat(r))
         });
-        for (&v, &c) in self.occupied.iter().zip(&self.centres) {
+        for (&v, &c) in self.index.occupied.iter().zip(&self.index.centres) {
             let hit = parts.iter().zip(&boxes).any(|(&p, (lo, hi))| {
                 c.cmpge(*lo).all()
                     && c.cmple(*hi).all()
@@ -520,7 +561,7 @@ impl<'a> FrameScorer<'a> {
 
     /// Linear indices of the carved voxels.
     pub fn occupied(&self) -> &[u32] {
-        &self.occupied
+        &self.index.occupied
     }
 
     /// Per carved voxel (in [`Self::occupied`] order), how many 6-neighbourhood erosions it
@@ -532,26 +573,26 @@ impl<'a> FrameScorer<'a> {
 
     /// [`Self::depths`], counted up to `max` erosions (deeper voxels get `max`).
     pub fn depths_up_to(&self, max: u16) -> Vec<u16> {
-        let mut depth = vec![0u16; self.occupied.len()];
+        let mut depth = vec![0u16; self.index.occupied.len()];
         if max == 0 {
             return depth;
         }
         // The first two erosions are the scorer's own.
-        let mut level: Vec<usize> = (0..self.occupied.len())
-            .filter(|&i| self.eroded[0].contains(self.occupied[i] as usize))
+        let mut level: Vec<usize> = (0..self.index.occupied.len())
+            .filter(|&i| self.index.eroded[0].contains(self.index.occupied[i] as usize))
             .collect();
-        let mut set = self.eroded[0].clone();
+        let mut set = self.index.eroded[0].clone();
         let mut d = 1u16;
         for &i in &level {
             depth[i] = 1;
         }
         while !level.is_empty() && d < max {
             let next_set = if d == 1 {
-                self.eroded[1].clone()
+                self.index.eroded[1].clone()
             } else {
                 set.eroded(self.grid.dims)
             };
-            level.retain(|&i| next_set.contains(self.occupied[i] as usize));
+            level.retain(|&i| next_set.contains(self.index.occupied[i] as usize));
             d += 1;
             for &i in &level {
                 depth[i] = d;

@@ -6,6 +6,7 @@ mod calib;
 mod calib_formats;
 mod carve;
 mod cli;
+mod edits;
 mod faults;
 mod fit;
 mod footage;

@@ -8,11 +8,13 @@
 //! with the project (a camera without frames, a frame index past the end, a background that
 //! does not fit) stays a [`PipelineError`].
 
+use std::time::Instant;
+
 use image::RgbImage;
 use rayon::prelude::*;
 
 use super::{FrameMasks, FramePipeline, PipelineError};
-use crate::engine::carve::{CameraMasks, Hull, check_informative};
+use crate::engine::carve::{Blame, CameraMasks, Hull, check_informative};
 use crate::engine::fault::{Fault, FaultKind};
 use crate::engine::mask::Mask;
 
@@ -26,6 +28,17 @@ pub const BLACK_LEVEL_MAX: u8 = 10;
 pub const BLACK_SHARE: f64 = 0.99;
 /// Fewest cameras a frame is carved from: one view alone says nothing about depth.
 pub const MIN_CARVE_VIEWS: usize = 2;
+
+/// A decoded frame cut and carved again ([`FramePipeline::recut`]).
+pub struct Recut {
+    pub outcome: FrameOutcome,
+    /// Per camera, the voxels its silhouette alone would have kept but the others carved
+    /// away, and the like ([`crate::engine::carve::Carver::blame_partial`]).
+    pub blame: Vec<Blame>,
+    pub silhouette_ms: f64,
+    /// Carve and blame.
+    pub carve_ms: f64,
+}
 
 /// One frame, carved from the cameras that could be used.
 #[derive(Clone, Debug)]
@@ -179,6 +192,34 @@ impl FramePipeline {
             .carve_partial(&outcome.views(), &self.project.carve)?;
         outcome.hull = Some(hull);
         Ok(outcome)
+    }
+
+    /// Silhouettes, carve and the per-camera blame of a decoded frame (`None`: that camera's
+    /// image could not be used, `load_faults` say why): what the workbench redoes after an
+    /// edit of the silhouettes or the carve, on the images it keeps, and what
+    /// `voxarm bench --edits` times.
+    pub fn recut(
+        &self,
+        images: &[Option<&RgbImage>],
+        load_faults: Vec<Fault>,
+    ) -> Result<Recut, PipelineError> {
+        let t = Instant::now();
+        let masks = self.silhouettes_tolerant(images)?;
+        let silhouette_ms = t.elapsed().as_secs_f64() * 1e3;
+        let t = Instant::now();
+        let outcome = self.carve_tolerant(masks, load_faults)?;
+        let blame = if outcome.hull.is_some() {
+            self.carver
+                .blame_partial(&outcome.views(), &self.project.carve)?
+        } else {
+            Vec::new()
+        };
+        Ok(Recut {
+            outcome,
+            blame,
+            silhouette_ms,
+            carve_ms: t.elapsed().as_secs_f64() * 1e3,
+        })
     }
 
     /// Decode, silhouettes and carve of one frame, leaving out the cameras with a fault

@@ -195,6 +195,19 @@ impl SilhouetteCutter {
         &self.config
     }
 
+    /// Takes new settings, keeping the background (and its unknown pixels): a threshold or
+    /// skin edit costs no image load. Fails like [`Self::new`] when the settings are invalid
+    /// or the new mode needs a background this cutter does not have (then build a new one).
+    pub fn reconfigure(&mut self, config: SilhouetteConfig) -> Result<(), SilhouetteError> {
+        config.validate()?;
+        if self.background.is_none() && config.mode.needs_background() {
+            return Err(SilhouetteError::BackgroundMissing { mode: config.mode });
+        }
+        self.skin = SkinTest::with_model(&config.skin, &config.skin_model);
+        self.config = config;
+        Ok(())
+    }
+
     pub fn background(&self) -> Option<&RgbImage> {
         self.background.as_ref()
     }

@@ -16,7 +16,7 @@ use crate::engine::pose::{
     ArmAngles, BodyPose, PARAM_COUNT, Side, TorsoPlacement, angles_from_directions,
 };
 use crate::engine::project::Project;
-use crate::engine::score::{Criterion, FrameScorer};
+use crate::engine::score::{Criterion, FrameScorer, HullIndex};
 
 #[derive(Debug, thiserror::Error)]
 pub enum FramePoseError {
@@ -63,6 +63,35 @@ pub fn person_hull(project: &Project, hull: Hull, seed_cm: Option<DVec3>) -> Hul
 pub fn scorer_for<'a>(project: &'a Project, hull: &'a Hull) -> FrameScorer<'a> {
     FrameScorer::new(&project.model, hull.grid, &hull.set, hull.arm_target())
         .with_weights(project.fit.weights)
+}
+
+/// [`scorer_for`] with the hull's index kept from before ([`HullIndex::new`] of `hull.set`):
+/// what a pose edit costs in the workbench (the Pose panel keeps the index of the frame
+/// shown) and in `voxarm bench --edits`.
+pub fn scorer_indexed<'a>(
+    project: &'a Project,
+    hull: &'a Hull,
+    index: &'a HullIndex,
+) -> FrameScorer<'a> {
+    FrameScorer::with_index(
+        &project.model,
+        hull.grid,
+        &hull.set,
+        hull.arm_target(),
+        index,
+    )
+    .with_weights(project.fit.weights)
+}
+
+/// Per arm, the confidence of `pose` on a hull ([`arm_confidence`]) with its index kept:
+/// the Pose panel's figure after every pose edit.
+pub fn pose_confidence(
+    project: &Project,
+    hull: &Hull,
+    index: &HullIndex,
+    pose: &BodyPose,
+) -> [f64; 2] {
+    arm_confidence(&scorer_indexed(project, hull, index), &project.fit, pose)
 }
 
 /// How well a pose fits one frame.

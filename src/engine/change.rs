@@ -1,0 +1,154 @@
+//! What an edit of a project touched, so that each consumer redoes only its share: a camera's
+//! calibration is solved again only when its clicks (or the solver) changed, the current
+//! frame is cut and carved again only when something the volume depends on changed, and a
+//! pose, model, fit or filter edit only re-scores the pose against the volume already carved.
+//!
+//! [`Change::between`] compares the two projects section by section (a few kilobytes; far
+//! under a millisecond), so every kind of edit (a panel's, undo, redo, a restored autosave)
+//! is described the same way.
+
+use super::project::{Project, ProjectCamera};
+
+/// What changed between two versions of a project.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Change {
+    /// Cameras (indices into the new project) whose calibration must be solved again: their
+    /// clicks or image size changed, or every camera when the solver, the target or the
+    /// camera list did.
+    pub solve: Vec<usize>,
+    /// Cameras whose silhouette cut changed (their images or their effective settings).
+    pub silhouettes: Vec<usize>,
+    /// The current frame's volume depends on what changed (grid, frames, silhouettes,
+    /// carve settings, a camera's matrix, lens or images): cut and carve it again.
+    pub volume: bool,
+    /// The pose, the model, the fit or the filter changed: score the pose again (against the
+    /// same volume unless `volume`).
+    pub pose: bool,
+}
+
+impl Change {
+    /// The change from `old` to `new`.
+    pub fn between(old: &Project, new: &Project) -> Self {
+        let same_cameras = old.cameras.len() == new.cameras.len()
+            && old
+                .cameras
+                .iter()
+                .zip(&new.cameras)
+                .all(|(a, b)| a.name == b.name);
+        let resolve_all =
+            !same_cameras || old.calibration != new.calibration || old.target != new.target;
+        let solve = new
+            .cameras
+            .iter()
+            .enumerate()
+            .filter(|&(i, b)| {
+                resolve_all || {
+                    let a = &old.cameras[i];
+                    a.correspondences != b.correspondences || a.image_size_px != b.image_size_px
+                }
+            })
+            .map(|(i, _)| i)
+            .collect();
+        let shared_cut = old.silhouette != new.silhouette
+            || old.carve.volume != new.carve.volume
+            || old.frame_count != new.frame_count;
+        let silhouettes: Vec<usize> = new
+            .cameras
+            .iter()
+            .enumerate()
+            .filter(|&(i, b)| !same_cameras || shared_cut || cut_changed(&old.cameras[i], b))
+            .map(|(i, _)| i)
+            .collect();
+        let volume = !silhouettes.is_empty()
+            || old.grid != new.grid
+            || old.carve != new.carve
+            || old.cameras.iter().zip(&new.cameras).any(|(a, b)| {
+                a.image_from_world != b.image_from_world || a.distortion != b.distortion
+            });
+        let pose = old.initial_pose != new.initial_pose
+            || old.model != new.model
+            || old.fit != new.fit
+            || old.filter != new.filter
+            || old.fps != new.fps;
+        Self {
+            solve,
+            silhouettes,
+            volume,
+            pose,
+        }
+    }
+
+    /// Nothing any consumer depends on changed (e.g. only the project's name).
+    pub fn is_empty(&self) -> bool {
+        self.solve.is_empty() && !self.volume && !self.pose
+    }
+}
+
+/// Whether a camera's own share of the cut changed: its images or its setting overrides.
+fn cut_changed(a: &ProjectCamera, b: &ProjectCamera) -> bool {
+    a.images != b.images || a.silhouette != b.silhouette || a.image_size_px != b.image_size_px
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::calib::Correspondence;
+    use crate::engine::camera::RadialDistortion;
+    use crate::engine::project::CameraImages;
+    use crate::engine::silhouette::{SilhouetteOverrides, Threshold};
+
+    fn project() -> Project {
+        let camera = |name: &str| ProjectCamera {
+            name: name.into(),
+            image_size_px: [640, 480],
+            image_from_world: None,
+            distortion: RadialDistortion::default(),
+            correspondences: Vec::new(),
+            images: CameraImages::default(),
+            silhouette: SilhouetteOverrides::default(),
+        };
+        Project::new("t", vec![camera("front"), camera("side")])
+    }
+
+    #[test]
+    fn a_click_resolves_only_its_camera_and_keeps_the_volume() {
+        let old = project();
+        let mut new = old.clone();
+        new.cameras[1].correspondences.push(Correspondence {
+            point: "corner_000".into(),
+            pixel_px: [10.0, 20.0],
+        });
+        let c = Change::between(&old, &new);
+        assert_eq!(c.solve, [1]);
+        assert!(
+            !c.volume,
+            "the volume follows the solved matrix, not the click"
+        );
+        assert!(!c.pose);
+    }
+
+    #[test]
+    fn a_threshold_recuts_every_camera_and_a_pose_edit_only_rescores() {
+        let old = project();
+        let mut new = old.clone();
+        new.silhouette.difference.threshold = Threshold::Levels(41.0);
+        let c = Change::between(&old, &new);
+        assert!(c.volume && c.solve.is_empty() && !c.pose);
+        assert_eq!(c.silhouettes.len(), old.cameras.len());
+
+        let mut posed = old.clone();
+        posed.initial_pose = Some(old.rest_pose(0));
+        let c = Change::between(&old, &posed);
+        assert!(c.pose && !c.volume && c.solve.is_empty());
+
+        let mut solver = old.clone();
+        solver.calibration.leave_one_out = !solver.calibration.leave_one_out;
+        assert_eq!(
+            Change::between(&old, &solver).solve.len(),
+            old.cameras.len()
+        );
+        let mut renamed = old.clone();
+        renamed.name = "other".into();
+        assert!(Change::between(&old, &renamed).is_empty());
+    }
+}
