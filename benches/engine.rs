@@ -1,12 +1,15 @@
 //! Criterion benchmarks of the engine's stages (`cargo bench`): calibration, silhouettes,
-//! carving, fitting, on a small studio render made at start-up.
+//! carving, fitting, on a small studio render made at start-up; the pose filter's step and
+//! the studio's renderer.
 
 use std::sync::atomic::AtomicBool;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
 use voxarm::engine::calib::{self, CalibConfig, Correspondence, Method};
-use voxarm::engine::camera::{RadialDistortion, matrix_to_rows};
+use glam::DVec3;
+use voxarm::engine::camera::{Camera, RadialDistortion, matrix_to_rows};
+use voxarm::engine::filter::{PoseFilter, PoseFilterConfig};
 use voxarm::engine::fit;
 use voxarm::engine::pipeline::FramePipeline;
 use voxarm::engine::pose::BodyPose;
@@ -14,6 +17,8 @@ use voxarm::engine::project::Project;
 use voxarm::engine::rig;
 use voxarm::engine::score::FrameScorer;
 use voxarm::engine::silhouette::{SilhouetteConfig, SilhouetteCutter, SilhouetteMode};
+use voxarm::engine::studio::render::{CameraRenderer, RenderSettings};
+use voxarm::engine::studio::scene::{Lighting, PersonShape, Room, person_primitives};
 use voxarm::engine::studio::{self, StudioConfig};
 use voxarm::engine::target::Target;
 use voxarm::engine::voxel::Grid;
@@ -108,5 +113,42 @@ fn stages(c: &mut Criterion) {
     let _ = std::fs::remove_dir_all(dir);
 }
 
-criterion_group!(benches, calibration, stages);
+/// The pose filter's step for all 8 parameters (a refit every 5 frames, the default), over a
+/// long run with a low-match gap every 50 frames.
+fn filter(c: &mut Criterion) {
+    let mut filter = PoseFilter::new(&PoseFilterConfig::default()).unwrap();
+    let mut t = 0usize;
+    c.bench_function("filter_step_8_params", |b| {
+        b.iter(|| {
+            t += 1;
+            let m = (t % 50 >= 5).then(|| {
+                std::array::from_fn(|i| 40.0 * (0.1 * t as f64 + i as f64).sin())
+            });
+            filter.step(m)
+        });
+    });
+}
+
+/// The studio renderer: one 640 x 480 image of the person (arms out and bent) in the room.
+fn render(c: &mut Criterion) {
+    let camera = Camera::look_at(
+        "front",
+        [640, 480],
+        800.0,
+        DVec3::new(350.0, 0.0, 20.0),
+        DVec3::new(0.0, 0.0, 10.0),
+        DVec3::Z,
+    )
+    .unwrap();
+    let renderer = CameraRenderer::new(&camera, &Room::default(), &Lighting::default());
+    let objects = person_primitives(
+        &PersonShape::default(),
+        &[20.0, 45.0, 10.0, 40.0, -10.0, 50.0, 0.0, 60.0],
+    );
+    c.bench_function("studio_render_640x480", |b| {
+        b.iter(|| renderer.render(&objects, &RenderSettings::default()));
+    });
+}
+
+criterion_group!(benches, calibration, stages, filter, render);
 criterion_main!(benches);

@@ -30,10 +30,14 @@ const WRIST_AWAY_CM: f64 = 10.0;
 /// Frames rendered per clip: 8 clips make more than the 300 frames asked for.
 const FRAMES_PER_CLIP: usize = 38;
 
-/// `../shared/data`, or `None` (with a message) when it is absent; fails when
-/// `REQUIRE_DATA_TESTS=1`.
+/// The shared data (`VOXARM_DATA_DIR`, else `../shared/data` beside the crate), or `None`
+/// (with a message) when it is absent; fails then when `REQUIRE_DATA_TESTS=1` (`.ci/run`
+/// sets it whenever the data is there, so no data test passes without running).
 pub(crate) fn shared_data() -> Option<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
+    let dir = std::env::var_os("VOXARM_DATA_DIR").map_or_else(
+        || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"),
+        PathBuf::from,
+    );
     if dir.join("mocap/BAR_CLIPS").is_file() {
         return Some(dir);
     }

@@ -99,29 +99,26 @@ fn a_save_whose_last_step_fails_leaves_no_temp_file() {
 }
 
 #[test]
-fn a_read_only_folder_refuses_the_save_and_keeps_the_old_project() {
-    use std::os::unix::fs::PermissionsExt as _;
-    let dir = folder("read_only");
+fn a_folder_that_refuses_the_temporary_file_keeps_the_old_project() {
+    // A read-only folder refuses the temporary file, but not to root (CI runs as root): a
+    // folder standing where the temporary file goes refuses it to everyone, and the save
+    // must fail the same way, the old project kept whole.
+    let dir = folder("refused_temp");
     let path = dir.join("project.json");
     let old = project("old");
     old.save(&path).unwrap();
     let before = std::fs::read(&path).unwrap();
-    std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o555)).unwrap();
-    // Root ignores permission bits: then there is nothing to test here.
-    let probe = dir.join(".probe");
-    let ignored = std::fs::write(&probe, b"").is_ok();
-    let result = (!ignored).then(|| project("new").save(&path));
-    let _ = std::fs::remove_file(&probe);
-    std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o755)).unwrap();
-    let Some(result) = result else {
-        eprintln!("skipped: this user writes into read-only folders (root)");
-        return;
-    };
-    let err = result.unwrap_err();
+    let blocker = dir.join(format!(".project.json.{}.tmp", std::process::id()));
+    std::fs::create_dir(&blocker).unwrap();
+    let err = project("new").save(&path).unwrap_err();
     assert!(err.to_string().contains("project.json"), "{err}");
     assert_eq!(std::fs::read(&path).unwrap(), before);
     assert_eq!(Project::load(&path).unwrap(), old);
-    assert_eq!(listing(&dir), ["project.json"]);
+    assert!(blocker.is_dir(), "what stood in the way is left alone");
+    std::fs::remove_dir(&blocker).unwrap();
+    let mut left = listing(&dir);
+    left.retain(|n| !n.ends_with(".bak"));
+    assert_eq!(left, ["project.json"], "nothing else written");
 }
 
 #[test]

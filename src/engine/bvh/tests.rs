@@ -3,15 +3,24 @@
 use super::*;
 use approx::assert_relative_eq;
 
-/// `../shared/data` seen from the crate root; `None`, after printing why, when it is absent.
+/// The shared data (`VOXARM_DATA_DIR`, else `../shared/data` seen from the crate root);
+/// `None`, after printing why, when it is absent, and a failure then when
+/// `REQUIRE_DATA_TESTS=1` (`.ci/run` sets it whenever the data is there).
 pub(crate) fn shared_data_dir() -> Option<PathBuf> {
-    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data"));
+    let dir = std::env::var_os("VOXARM_DATA_DIR").map_or_else(
+        || PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data")),
+        PathBuf::from,
+    );
     if dir.is_dir() {
-        Some(dir)
-    } else {
-        println!("SKIPPED: ../shared/data absent");
-        None
+        return Some(dir);
     }
+    assert!(
+        std::env::var("REQUIRE_DATA_TESTS").as_deref() != Ok("1"),
+        "REQUIRE_DATA_TESTS=1 but {} is absent",
+        dir.display()
+    );
+    println!("SKIPPED: {} absent", dir.display());
+    None
 }
 
 /// The three CMU clips of subject 131 as (file stem, clip), sorted by name.

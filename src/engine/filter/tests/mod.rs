@@ -13,7 +13,6 @@ mod fit;
 mod hand;
 mod reference;
 mod smooth_motion;
-mod timing;
 
 /// A zero-mean AR(h) series of `n` samples with innovation std `sigma`, after a burn-in
 /// long enough for the start to be forgotten.

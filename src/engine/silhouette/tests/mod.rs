@@ -432,6 +432,5 @@ fn config_round_trips_and_rejects_unknown_fields() {
     );
 }
 
-mod demo;
 mod shadow;
 mod unknown;

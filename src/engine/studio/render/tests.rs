@@ -1,6 +1,6 @@
 //! Image-level tests of the renderer: colours where the truth says, labels consistent with
-//! colours, determinism per seed, anti-aliased edges, conservative binning, visible markers,
-//! and the timing run.
+//! colours, determinism per seed, anti-aliased edges, conservative binning, visible markers.
+//! Its speed is the `studio_render_640x480` bench.
 
 use super::*;
 use crate::engine::camera::RadialDistortion;
@@ -10,7 +10,6 @@ use crate::engine::studio::scene::{
     person_primitives,
 };
 use glam::DMat3;
-use std::time::Instant;
 
 /// Arms out to the sides and bent, so both wrists are clear of the torso.
 const POSE: [f64; 8] = [20.0, 45.0, 10.0, 40.0, -10.0, 50.0, 0.0, 60.0];
@@ -320,42 +319,4 @@ fn cube_markers_show_where_they_project() {
         shown += 1;
     }
     assert!(shown >= 12, "{shown}");
-}
-
-/// Timing and a look at the picture: `cargo test --release -- --ignored --nocapture
-/// render_time` prints the time per 640 x 480 image and writes a PNG to the temp dir.
-#[test]
-#[ignore = "timing; run by hand in release"]
-fn render_time_per_image() {
-    let r = renderer(&front_camera());
-    let shape = PersonShape::default();
-    let frames = 60;
-    let start = Instant::now();
-    let mut last = None;
-    for f in 0..frames {
-        let phase = f64::from(f) / f64::from(frames) * std::f64::consts::TAU;
-        let params = [
-            60.0 + 50.0 * phase.sin(),
-            30.0 + 20.0 * phase.cos(),
-            10.0,
-            60.0 + 40.0 * phase.sin(),
-            20.0 - 30.0 * phase.cos(),
-            40.0,
-            -10.0,
-            90.0 - 50.0 * phase.cos(),
-        ];
-        let objects = person_primitives(&shape, &params);
-        let settings = RenderSettings {
-            stream: u64::from(f as u32),
-            ..RenderSettings::default()
-        };
-        last = Some(r.render(&objects, &settings));
-    }
-    let per_image = start.elapsed().as_secs_f64() / f64::from(frames);
-    println!("render time per 640x480 image: {:.2} ms", per_image * 1e3);
-    if let Some(image) = last {
-        let path = std::env::temp_dir().join("voxarm_studio_front.png");
-        image.rgb.save(&path).expect("write png");
-        println!("wrote {}", path.display());
-    }
 }
