@@ -12,10 +12,30 @@ use voxarm::app::{Panel, WorkbenchApp};
 
 use super::common::{project_copy, show_panel, wait_for_frame, wait_until};
 
-/// Pixels allowed to differ: the side panels print measured times ("carve 5.1 ms",
-/// "12.0 ms/frame"), a line of small glyphs that changes from run to run (~100 px per
-/// changed glyph pair); any change of layout, image, mask or 3D view moves far more.
-const TIMING_TEXT_SLACK_PX: usize = 2500;
+/// Pixels allowed to differ. The measured times the panels print ("carve 5.1 ms",
+/// "12.0 ms per frame") are frozen before the snapshot ([`freeze_clock`]), so a run draws
+/// the same pixels as the last; the slack only covers the software rasteriser's rounding.
+/// One changed glyph moves about 50 px: two may differ.
+const SLACK_PX: usize = 100;
+
+/// Sets every measured time the panels print to a fixed value, so the snapshot does not
+/// change with the machine's speed, and the test folder's process id in the status line to
+/// a fixed one.
+fn freeze_clock(app: &mut WorkbenchApp) {
+    let pid = std::process::id().to_string();
+    app.status.text = app.status.text.replace(&pid, "4242");
+    if let Some(data) = &mut app.frame_data {
+        data.silhouette_ms = 1.0;
+        data.carve_ms = 2.0;
+    }
+    if let Some(result) = &mut app.track.result {
+        for run in &mut result.runs {
+            run.fit_ms = 3.0;
+            run.filter_ms = 0.01;
+            run.pipeline_ms = 4.0;
+        }
+    }
+}
 
 fn gpu_harness(panel: Panel) -> Option<Harness<'static, WorkbenchApp>> {
     let renderer = super::common::gpu_renderer()?;
@@ -57,8 +77,9 @@ fn snapshot_of(panel: Panel) {
             "the snapshot harness has a GPU: the 3D view must be drawn"
         );
     }
+    freeze_clock(harness.state_mut());
     harness.run();
-    let options = SnapshotOptions::new().max_failed_pixels(TIMING_TEXT_SLACK_PX);
+    let options = SnapshotOptions::new().max_failed_pixels(SLACK_PX);
     harness.snapshot_options(format!("panel_{}", panel.name().to_lowercase()), &options);
 }
 
