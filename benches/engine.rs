@@ -6,8 +6,8 @@ use std::sync::atomic::AtomicBool;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
-use voxarm::engine::calib::{self, CalibConfig, Correspondence, Method};
 use glam::DVec3;
+use voxarm::engine::calib::{self, CalibConfig, Correspondence, Method};
 use voxarm::engine::camera::{Camera, RadialDistortion, matrix_to_rows};
 use voxarm::engine::filter::{PoseFilter, PoseFilterConfig};
 use voxarm::engine::fit;
@@ -121,9 +121,8 @@ fn filter(c: &mut Criterion) {
     c.bench_function("filter_step_8_params", |b| {
         b.iter(|| {
             t += 1;
-            let m = (t % 50 >= 5).then(|| {
-                std::array::from_fn(|i| 40.0 * (0.1 * t as f64 + i as f64).sin())
-            });
+            let m = (t % 50 >= 5)
+                .then(|| std::array::from_fn(|i| 40.0 * (0.1 * t as f64 + i as f64).sin()));
             filter.step(m)
         });
     });

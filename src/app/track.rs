@@ -13,7 +13,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use egui::Color32;
-use egui_plot::{HLine, Legend, Line, Plot, PlotPoints, Span, VLine};
+use egui_plot::{HLine, Line, Plot, PlotPoints, Span, VLine};
 
 use super::document::Document;
 use super::jobs::Job;
@@ -37,11 +37,14 @@ const TRUTH_COLOUR: Color32 = Color32::from_gray(200);
 const LOW_MATCH_FILL: Color32 = Color32::from_rgba_premultiplied(90, 20, 20, 60);
 /// Amber, apart from the low-match red: a fault is about the input, not the fit.
 const FAULT_FILL: Color32 = Color32::from_rgba_premultiplied(100, 75, 0, 60);
+/// The key's swatches of the two shadings, as they look over the plot's dark background.
+const LOW_MATCH_KEY: Color32 = Color32::from_rgb(150, 50, 50);
+const FAULT_KEY: Color32 = Color32::from_rgb(160, 120, 20);
 /// Per arm (left, right), the colour of its re-acquisition marks: its upper arm's colour in
 /// the model outline.
 const ARM_COLOURS: [Color32; 2] = [PART_COLOURS[0], PART_COLOURS[2]];
-/// The legend entry of the re-acquisition marks: one for both arms (the colour tells which),
-/// so the small plots' legends grow by one line only.
+/// The name of the re-acquisition marks (shown on hover): one for both arms, the colour
+/// tells which.
 const REACQUIRED_NAME: &str = "re-acquired";
 /// Per arm, where its mark sits off the frame (frames): the two arms re-acquired on the
 /// same frame show as two lines side by side instead of one over the other.
@@ -386,6 +389,37 @@ impl TrackPanel {
             .unwrap_or_default();
         let faulted: Vec<usize> = runs.first().map(fault_frames).unwrap_or_default();
         let reacquired = self.primary().map(reacquired_frames).unwrap_or_default();
+        // One key for the three plots, above them: a legend inside a plot covers its data.
+        ui.horizontal_wrapped(|ui| {
+            ui.spacing_mut().item_spacing.x = 6.0;
+            for run in runs {
+                let name = if run.kalman {
+                    "Kalman on"
+                } else {
+                    "Kalman off"
+                };
+                key_item(ui, Swatch::Line(run_colour(run)), name);
+            }
+            if doc.truth.is_some() {
+                key_item(ui, Swatch::Line(TRUTH_COLOUR), "truth");
+            }
+            if !low.is_empty() {
+                key_item(ui, Swatch::Fill(LOW_MATCH_KEY), "low match");
+            }
+            if !faulted.is_empty() {
+                key_item(ui, Swatch::Fill(FAULT_KEY), "camera fault");
+            }
+            if reacquired.iter().any(|f| !f.is_empty()) {
+                key_item(ui, Swatch::Mark(ARM_COLOURS[0]), "re-acquired: left arm");
+                key_item(ui, Swatch::Mark(ARM_COLOURS[1]), "right arm");
+            }
+            key_item(ui, Swatch::Mark(Color32::GRAY), "this frame");
+            key_item(ui, Swatch::Line(Color32::LIGHT_RED), "match threshold");
+            if doc.truth.is_some() {
+                key_item(ui, Swatch::Dashed(Color32::GRAY), "elbow error");
+                key_item(ui, Swatch::Line(Color32::GRAY), "wrist error");
+            }
+        });
         let mut plot = |ui: &mut egui::Ui,
                         id: &str,
                         y_label: &str,
@@ -393,7 +427,6 @@ impl TrackPanel {
                         extra: Option<f64>| {
             let response = Plot::new(id)
                 .height(PLOT_HEIGHT)
-                .legend(Legend::default())
                 .x_axis_label("frame")
                 .y_axis_label(y_label)
                 .allow_scroll(false)
@@ -483,6 +516,43 @@ impl TrackPanel {
         self.param_plot = param_plot;
         goto.map_or(Command::None, Command::GoTo)
     }
+}
+
+/// How an entry of the plots' key is drawn.
+#[derive(Clone, Copy)]
+enum Swatch {
+    /// A line (a series).
+    Line(Color32),
+    Dashed(Color32),
+    /// A filled box (a shaded span).
+    Fill(Color32),
+    /// A short vertical mark (a vertical line).
+    Mark(Color32),
+}
+
+/// One entry of the plots' key: its swatch, then its name.
+fn key_item(ui: &mut egui::Ui, swatch: Swatch, text: &str) {
+    let (rect, _) = ui.allocate_exact_size(egui::vec2(16.0, 12.0), egui::Sense::hover());
+    let painter = ui.painter();
+    let mid = rect.center().y;
+    match swatch {
+        Swatch::Line(c) => {
+            painter.hline(rect.x_range(), mid, egui::Stroke::new(2.0, c));
+        }
+        Swatch::Dashed(c) => {
+            for i in 0..3 {
+                let x = rect.left() + 6.0 * i as f32;
+                painter.hline(x..=x + 3.5, mid, egui::Stroke::new(2.0, c));
+            }
+        }
+        Swatch::Fill(c) => {
+            painter.rect_filled(rect.shrink(1.0), 1.0, c);
+        }
+        Swatch::Mark(c) => {
+            painter.vline(rect.center().x, rect.y_range(), egui::Stroke::new(1.5, c));
+        }
+    }
+    ui.label(text);
 }
 
 /// Per arm (left, right), the frames of a run where the arm was re-acquired.

@@ -47,8 +47,11 @@ pub struct Metrics {
     pub angle_rmse_all_deg: f64,
     /// Frames this run flagged as low-match.
     pub low_match_frames: usize,
-    /// Mean wrist error over the shared set of low-match frames (flagged by any run).
+    /// Mean wrist error over the shared set of low-match frames (flagged by any run); 0
+    /// when there are none (`low_match_shared_frames`).
     pub low_match_wrist_err_cm: f64,
+    /// The frames of that shared set this run was evaluated on.
+    pub low_match_shared_frames: usize,
     /// Frames with a wrist more than [`LOST_WRIST_CM`] from the truth.
     pub lost_frames: usize,
     /// Mean distance of the tracked waist from the true one (cm).
@@ -82,6 +85,7 @@ pub fn evaluate(run: &TrackRun, truth: &Truth, low_match_set: &[usize]) -> Metri
     let mut low_wrists = Vec::new();
     let mut torso = Vec::new();
     let mut lost = 0;
+    let mut low_frames = 0;
     let (mut sq, mut n, mut sq_all, mut n_all) = (0.0, 0usize, 0.0, 0usize);
     for f in run.frames.iter().skip(1) {
         let Some(t) = truth.frames.get(f.index) else {
@@ -106,6 +110,7 @@ pub fn evaluate(run: &TrackRun, truth: &Truth, low_match_set: &[usize]) -> Metri
         );
         if low_match_set.contains(&f.index) {
             low_wrists.extend(frame_wrist);
+            low_frames += 1;
         }
         for i in 0..8 {
             let d = f.params_deg[i] - t.params_deg[i];
@@ -129,6 +134,7 @@ pub fn evaluate(run: &TrackRun, truth: &Truth, low_match_set: &[usize]) -> Metri
         angle_rmse_all_deg: rmse(sq_all, n_all),
         low_match_frames: run.frames.iter().skip(1).filter(|f| f.low_match).count(),
         low_match_wrist_err_cm: MeanMax::of(&low_wrists).mean,
+        low_match_shared_frames: low_frames,
         lost_frames: lost,
         torso_err_cm: MeanMax::of(&torso),
     }
@@ -218,15 +224,22 @@ impl RunSummary {
     /// The errors against the truth in one line, when there is truth.
     pub fn truth_line(&self) -> Option<String> {
         let m = self.truth.as_ref()?;
+        let low = if m.low_match_shared_frames == 0 {
+            String::new()
+        } else {
+            format!(
+                ", wrist on the {} low-match frames {:.2} cm",
+                m.low_match_shared_frames, m.low_match_wrist_err_cm
+            )
+        };
         Some(format!(
-            "vs truth: elbow {:.2} cm mean / {:.2} max, wrist {:.2} cm mean / {:.2} max, angle RMSE {:.2} deg ({:.2} all), wrist on low-match frames {:.2} cm, lost {} frames (a wrist > {} cm off), waist {:.2} cm",
+            "vs truth: elbow {:.2} cm mean / {:.2} max, wrist {:.2} cm mean / {:.2} max, angle RMSE {:.2} deg ({:.2} all){low}, lost {} frames (a wrist > {} cm off), waist {:.2} cm",
             m.elbow_err_cm.mean,
             m.elbow_err_cm.max,
             m.wrist_err_cm.mean,
             m.wrist_err_cm.max,
             m.angle_rmse_deg,
             m.angle_rmse_all_deg,
-            m.low_match_wrist_err_cm,
             m.lost_frames,
             LOST_WRIST_CM,
             m.torso_err_cm.mean
