@@ -7,7 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-/tmp/voxarm-bar}
 mocap=../shared/data/mocap
-cargo build --release --no-default-features -q
+cargo build --release --no-default-features --features cli -q
 bin=target/release/voxarm
 mkdir -p "$out"
 while read -r clip; do

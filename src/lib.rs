@@ -7,8 +7,10 @@
 //!
 //! - [`engine`] holds every step with no GUI dependency (builds with `--no-default-features`).
 //! - `app` (feature `app`, on by default) is the egui/eframe/wgpu workbench over the engine.
-//! - [`cli`] holds one file per subcommand of the `voxarm` binary.
+//! - `cli` (feature `cli`, part of `app`) holds one file per subcommand of the `voxarm`
+//!   binary.
 
+#[cfg(feature = "cli")]
 pub mod cli;
 pub mod engine;
 
