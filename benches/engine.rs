@@ -14,10 +14,10 @@ use voxarm::engine::fit;
 use voxarm::engine::pipeline::FramePipeline;
 use voxarm::engine::pose::BodyPose;
 use voxarm::engine::project::Project;
-use voxarm::engine::rig;
 use voxarm::engine::score::FrameScorer;
 use voxarm::engine::silhouette::{SilhouetteConfig, SilhouetteCutter, SilhouetteMode};
 use voxarm::engine::studio::render::{CameraRenderer, RenderSettings};
+use voxarm::engine::studio::rig;
 use voxarm::engine::studio::scene::{Lighting, PersonShape, Room, person_primitives};
 use voxarm::engine::studio::{self, StudioConfig};
 use voxarm::engine::target::Target;
@@ -101,8 +101,7 @@ fn stages(c: &mut Criterion) {
     });
     let project = &pipeline.project;
     let initial = project.initial_pose.unwrap();
-    let target = hull.skin.as_ref().unwrap_or(&hull.set);
-    let scorer = FrameScorer::new(&project.model, hull.grid, &hull.set, target);
+    let scorer = FrameScorer::new(&project.model, hull.grid, &hull.set, hull.arm_voxels());
     let start = BodyPose {
         placement: initial.placement,
         params_deg: initial.params_deg,

@@ -16,6 +16,19 @@ use crate::engine::fsutil;
 const MAX_RECENT: usize = 10;
 
 /// What a picked path is for.
+/// Which field of the New project window a file dialog fills.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Slot {
+    Source(usize),
+    Background(usize),
+    Calibration(usize),
+    QuadSource,
+    QuadBackground,
+    QuadCalibration,
+    Out,
+    Target,
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Purpose {
     Open,
@@ -25,7 +38,7 @@ pub enum Purpose {
     ExportHull,
     ExportTrack(super::track::ExportFormat),
     /// A field of the New project window: a folder (`true`) or a file.
-    Footage(super::new_project::Slot, bool),
+    Footage(Slot, bool),
 }
 
 #[derive(Default)]

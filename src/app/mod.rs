@@ -395,8 +395,8 @@ impl WorkbenchApp {
             self.set_status(Level::Warning, "no carved volume to export yet");
             return;
         };
-        let mesh = crate::engine::export::surface_mesh(&hull.grid, &hull.set);
-        match crate::engine::export::write_mesh_ply(path, &mesh, Default::default()) {
+        let mesh = crate::engine::hull_export::surface_mesh(&hull.grid, &hull.set);
+        match crate::engine::hull_export::write_mesh_ply(path, &mesh, Default::default()) {
             Ok(()) => self.set_status(Level::Info, format!("wrote {}", path.display())),
             Err(e) => self.set_status(Level::Error, format!("not written: {e}")),
         }

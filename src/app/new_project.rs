@@ -8,7 +8,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Receiver, channel};
 
-use super::files::{Dialogs, Purpose};
+use super::files::{Dialogs, Purpose, Slot};
 use super::jobs::Job;
 use crate::engine::footage::{self, CameraSource, NewProject, QuadLayout};
 
@@ -16,19 +16,6 @@ use crate::engine::footage::{self, CameraSource, NewProject, QuadLayout};
 const PREVIEW_WIDTH: f32 = 160.0;
 /// Text fields' width, points.
 const PATH_WIDTH: f32 = 300.0;
-
-/// Which field a file dialog fills.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Slot {
-    Source(usize),
-    Background(usize),
-    Calibration(usize),
-    QuadSource,
-    QuadBackground,
-    QuadCalibration,
-    Out,
-    Target,
-}
 
 #[derive(Clone, Debug, Default)]
 pub struct CameraRow {

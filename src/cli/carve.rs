@@ -9,7 +9,7 @@ use std::time::Instant;
 use serde_json::json;
 
 use super::Outcome;
-use crate::engine::export::{self, PointColour, PointsConfig};
+use crate::engine::hull_export::{self, PointColour, PointsConfig};
 use crate::engine::pipeline::{FrameMasks, FramePipeline};
 use crate::engine::project::Project;
 use crate::engine::silhouette::SilhouetteMode;
@@ -63,18 +63,18 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
             colour,
             ..Default::default()
         };
-        export::write_hull_points_ply(path, &hull, &config)?;
+        hull_export::write_hull_points_ply(path, &hull, &config)?;
     }
     if let Some(path) = &args.mesh {
-        let mesh = export::mesh::surface_mesh(&hull.grid, &hull.set);
-        export::write_mesh_ply(path, &mesh, export::PlyFormat::BinaryLittleEndian)?;
+        let mesh = hull_export::mesh::surface_mesh(&hull.grid, &hull.set);
+        hull_export::write_mesh_ply(path, &mesh, hull_export::PlyFormat::BinaryLittleEndian)?;
     }
     let mask_files = match &args.masks {
         Some(dir) => {
             let modes = camera_modes(&pipeline.project);
             let cameras: Vec<(&str, SilhouetteMode)> =
                 modes.iter().map(|(n, m)| (n.as_str(), *m)).collect();
-            export::masks::write_frame_masks(dir, &cameras, &masks)?
+            hull_export::masks::write_frame_masks(dir, &cameras, &masks)?
         }
         None => Vec::new(),
     };

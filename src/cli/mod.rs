@@ -13,7 +13,7 @@ use clap::{Parser, Subcommand};
 
 pub mod background;
 pub mod bench;
-pub mod calib;
+pub mod calib_exchange;
 pub mod calibrate;
 pub mod carve;
 pub mod import;
@@ -59,7 +59,7 @@ pub enum Command {
     Studio(studio::Args),
     Import(import::Args),
     /// Import or export a calibration (OpenCV YAML/JSON, Anipose TOML, Middlebury, 3x4 matrices).
-    Calib(calib::Args),
+    Calib(calib_exchange::Args),
     /// Make a project from folders of frames, videos or quad-split footage.
     New(new::Args),
     /// Import or export the clicked calibration points as CSV.
@@ -149,7 +149,7 @@ pub fn run(command: Command) -> i32 {
         Command::Bench(args) => report(args.json, bench::run(&args)),
         Command::Track(args) => report(args.json, track::run(&args)),
         Command::Import(args) => report(args.json, import::run(&args)),
-        Command::Calib(args) => report(args.json, calib::run(&args)),
+        Command::Calib(args) => report(args.json, calib_exchange::run(&args)),
         Command::New(args) => report(args.json, new::run(&args)),
         Command::Points(args) => report(args.json, points::run(&args)),
         Command::Pose(args) => report(args.json, pose::run(&args)),

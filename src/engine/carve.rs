@@ -165,7 +165,7 @@ impl Hull {
 
     /// The voxels an arm must explain: the skin voxels of an occlusion-aware carve, else the
     /// whole hull ([`crate::engine::score::FrameScorer::new`]'s target).
-    pub fn arm_target(&self) -> &VoxelSet {
+    pub fn arm_voxels(&self) -> &VoxelSet {
         self.skin.as_ref().unwrap_or(&self.set)
     }
 

@@ -14,7 +14,7 @@
 //!     +1 per sample in the hull, `-miss_weight` per sample outside it, `-shell_weight` per
 //!     sample of the head's shell ([`super::body`], tipped with the head) that is in the hull
 //!     (voxels a correct head would leave unexplained above and around it);
-//!   - arms: +1 per sample in an *unexplained* target voxel (skin in occlusion-aware carving,
+//!   - arms: +1 per sample in an *unexplained* arm voxel (skin in occlusion-aware carving,
 //!     else any carved voxel) — one that the torso (grown by [`EXPLAINED_MARGIN_CM`]) and the
 //!     other arm do not already account for — and `-miss_weight` per sample outside the hull.
 //!     An arm lying inside the trunk or head therefore earns nothing, and one in free space
@@ -87,9 +87,9 @@ impl Default for ScoreWeights {
 pub struct Counts {
     /// Samples inside the grid.
     pub inside: usize,
-    /// Samples in a target voxel (eq. 6's numerator).
+    /// Samples in a carved voxel (eq. 6's numerator).
     pub matched: usize,
-    /// Samples in an unexplained target voxel (the two-sided reward).
+    /// Samples in an unexplained arm voxel (the two-sided reward).
     pub explained_new: usize,
     /// Samples inside the grid but outside the hull.
     pub missed: usize,
@@ -190,7 +190,7 @@ pub struct FrameScorer<'a> {
     pub grid: Grid,
     pub weights: ScoreWeights,
     hull: &'a VoxelSet,
-    target: &'a VoxelSet,
+    arm_voxels: &'a VoxelSet,
     /// What the scorer keeps of the hull (its own, or one kept with the hull).
     index: Cow<'a, HullIndex>,
     /// The grid's origin and 1 / its voxel size, for [`Self::voxel`].
@@ -205,11 +205,16 @@ pub struct FrameScorer<'a> {
 }
 
 impl<'a> FrameScorer<'a> {
-    /// `hull`: every carved voxel; `target`: the voxels an arm must explain (the skin voxels
+    /// `hull`: every carved voxel; `arm_voxels`: the voxels an arm must explain (the skin voxels
     /// of an occlusion-aware carve, else the hull again).
-    pub fn new(model: &'a ArmModel, grid: Grid, hull: &'a VoxelSet, target: &'a VoxelSet) -> Self {
+    pub fn new(
+        model: &'a ArmModel,
+        grid: Grid,
+        hull: &'a VoxelSet,
+        arm_voxels: &'a VoxelSet,
+    ) -> Self {
         let index = Cow::Owned(HullIndex::new(&grid, hull));
-        Self::with_index_cow(model, grid, hull, target, index)
+        Self::with_index_cow(model, grid, hull, arm_voxels, index)
     }
 
     /// [`Self::new`] with the hull's [`HullIndex`] computed beforehand (it must be `hull`'s).
@@ -217,17 +222,17 @@ impl<'a> FrameScorer<'a> {
         model: &'a ArmModel,
         grid: Grid,
         hull: &'a VoxelSet,
-        target: &'a VoxelSet,
+        arm_voxels: &'a VoxelSet,
         index: &'a HullIndex,
     ) -> Self {
-        Self::with_index_cow(model, grid, hull, target, Cow::Borrowed(index))
+        Self::with_index_cow(model, grid, hull, arm_voxels, Cow::Borrowed(index))
     }
 
     fn with_index_cow(
         model: &'a ArmModel,
         grid: Grid,
         hull: &'a VoxelSet,
-        target: &'a VoxelSet,
+        arm_voxels: &'a VoxelSet,
         index: Cow<'a, HullIndex>,
     ) -> Self {
         let s = grid.voxel_cm;
@@ -255,7 +260,7 @@ impl<'a> FrameScorer<'a> {
             grid,
             weights: ScoreWeights::default(),
             hull,
-            target,
+            arm_voxels,
             index,
             origin: DVec3::from(grid.origin_cm),
             per_voxel: 1.0 / grid.voxel_cm,
@@ -287,7 +292,7 @@ impl<'a> FrameScorer<'a> {
         (i < nx && j < ny && k < nz).then(|| i + nx * (j + ny * k))
     }
 
-    /// Counts of one arm part at a pose; `explained`: target voxels already accounted for.
+    /// Counts of one arm part at a pose; `explained`: arm voxels already accounted for.
     pub fn part_counts(
         &self,
         part: Part,
@@ -324,9 +329,9 @@ impl<'a> FrameScorer<'a> {
                 c.missed += 1;
             } else {
                 // Carved: eq. 6 counts it (a sleeve is carved, not skin), the two-sided
-                // reward only when it is target nothing else explains.
+                // reward only when it is an arm voxel nothing else explains.
                 c.matched += 1;
-                if self.target.contains(v)
+                if self.arm_voxels.contains(v)
                     && !explained.is_some_and(|e| e.contains(v))
                     && !beside.is_some_and(|(b, bp)| self.model.part_contains(b, bp, p))
                 {

@@ -8,7 +8,7 @@ use rand_distr::{Distribution, Normal};
 
 use voxarm::engine::calib::{self, CalibConfig, CalibError, Correspondence, Method};
 use voxarm::engine::camera::{Camera, RadialDistortion};
-use voxarm::engine::rig;
+use voxarm::engine::studio::rig;
 use voxarm::engine::target::Target;
 
 /// The paper's four cameras at 640x480.

@@ -8,7 +8,7 @@ use glam::DVec3;
 use voxarm::engine::camera::{Camera, RadialDistortion, matrix_to_rows};
 use voxarm::engine::fsutil::backup_path;
 use voxarm::engine::project::{CameraImages, Project, ProjectCamera};
-use voxarm::engine::rig;
+use voxarm::engine::studio::rig;
 
 /// Same matrices after normalisation (Camera::new fixes scale and sign): relative error.
 const MATRIX_TOLERANCE: f64 = 1e-9;

@@ -7,7 +7,7 @@ use std::process::Command;
 use std::sync::atomic::AtomicBool;
 
 use serde_json::Value;
-use voxarm::engine::export::{NOT_SKIN_RGB, SKIN_RGB};
+use voxarm::engine::hull_export::{NOT_SKIN_RGB, SKIN_RGB};
 use voxarm::engine::project::Project;
 use voxarm::engine::studio::{self, StudioConfig};
 

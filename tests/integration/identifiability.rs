@@ -126,7 +126,7 @@ fn the_true_pose_outscores_every_pose_with_a_wrist_ten_cm_away() {
         let model = &pipeline.project.model;
         for t in &truth.frames {
             let (_, hull) = pipeline.process(t.index).unwrap();
-            let target = hull.arm_target();
+            let target = hull.arm_voxels();
             let scorer = FrameScorer::new(model, hull.grid, &hull.set, target)
                 .with_weights(pipeline.project.fit.weights);
             let true_score = scorer.pose_score(&t.placement, &t.params_deg);

@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 use glam::DVec3;
 use voxarm::engine::camera::Camera;
 use voxarm::engine::carve::{CameraMasks, CarveConfig, Carver, Hull, OUTSIDE};
-use voxarm::engine::export::{self, PlyFormat, PointsConfig};
+use voxarm::engine::hull_export::{self, PlyFormat, PointsConfig};
 use voxarm::engine::io::middlebury::{self, SilhouetteRecipe};
 use voxarm::engine::mask::Mask;
 use voxarm::engine::project::{Project, frame_path};
@@ -304,10 +304,10 @@ fn silhouette_growth_cm(
 /// Writes the hull as PLY points and mesh and checks that the mesh closes on real data.
 fn export_hull(out: &Path, hull: &Hull) {
     let points = out.join("hull_points.ply");
-    let n =
-        export::write_points_ply(&points, &hull.grid, &hull.set, &PointsConfig::default()).unwrap();
+    let n = hull_export::write_points_ply(&points, &hull.grid, &hull.set, &PointsConfig::default())
+        .unwrap();
     assert_eq!(n, hull.count());
-    let mesh = export::surface_mesh(&hull.grid, &hull.set);
+    let mesh = hull_export::surface_mesh(&hull.grid, &hull.set);
     let mut edges: HashMap<(u32, u32), u32> = HashMap::new();
     for &[a, b, c] in &mesh.triangles {
         for e in [(a, b), (b, c), (c, a)] {
@@ -324,7 +324,7 @@ fn export_hull(out: &Path, hull: &Hull) {
     let mesh_volume = mesh.enclosed_volume_cm3();
     assert!(mesh_volume > 0.0);
     let mesh_path = out.join("hull_mesh.ply");
-    export::write_mesh_ply(&mesh_path, &mesh, PlyFormat::BinaryLittleEndian).unwrap();
+    hull_export::write_mesh_ply(&mesh_path, &mesh, PlyFormat::BinaryLittleEndian).unwrap();
     println!(
         "  wrote {} and {}: {} triangles enclosing {mesh_volume:.1} cm^3 ({voxel_volume:.1} cm^3 of voxels)",
         points.display(),

@@ -5,23 +5,10 @@ use nalgebra::{DMatrix, DVector};
 use super::ar::padded;
 use super::config::{ArKalmanConfig, Coefficients, FitConfig, SigmaV};
 use super::config::{check_coefficients, check_sigma};
-use super::refit::refit;
+use super::refit::{FitOutcome, refit};
 use super::smooth::{ArModel, Smoothed, StatePrior, smooth};
 use super::window::TrackWindow;
 use super::{FilterError, kf};
-
-/// What the last refit did.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum FitOutcome {
-    /// The fit is in use as it came out.
-    Accepted { order: usize },
-    /// The fit had a root of this modulus over the limit and was shrunk onto the limit.
-    Shrunk { order: usize, modulus: f64 },
-    /// The fit had a root of this modulus over the limit and was discarded.
-    Rejected { order: usize, modulus: f64 },
-    /// No fit (singular normal equations, e.g. a constant track); the model in use stays.
-    Failed,
-}
 
 #[derive(Clone, Debug)]
 struct Fitting {

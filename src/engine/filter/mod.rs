@@ -61,10 +61,11 @@ pub use ar::{
 pub use config::{
     ArKalmanConfig, Coefficients, FitConfig, MAX_ORDER, Order, SigmaV, UnstablePolicy, WarmupModel,
 };
-pub use kalman::{ArKalman, FitOutcome};
+pub use kalman::ArKalman;
 pub use pose_filter::{
     FilterStep, ParamFilter, PoseFilter, PoseFilterConfig, TorsoFilter, estimate_sigma_w_pose,
 };
+pub use refit::FitOutcome;
 pub use smooth::{ArModel, Smoothed, StatePrior, smooth};
 
 /// Errors of the AR Kalman filter. Every message says what to change.

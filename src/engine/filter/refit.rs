@@ -7,7 +7,19 @@
 
 use super::ar::{CoefficientPrior, LagMoments, max_root_modulus, shrink_roots};
 use super::config::{FitConfig, Order, UnstablePolicy, WarmupModel};
-use super::kalman::FitOutcome;
+
+/// What the last refit did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FitOutcome {
+    /// The fit is in use as it came out.
+    Accepted { order: usize },
+    /// The fit had a root of this modulus over the limit and was shrunk onto the limit.
+    Shrunk { order: usize, modulus: f64 },
+    /// The fit had a root of this modulus over the limit and was discarded.
+    Rejected { order: usize, modulus: f64 },
+    /// No fit (singular normal equations, e.g. a constant track); the model in use stays.
+    Failed,
+}
 
 /// A fit the filter can run.
 #[derive(Clone, Debug, PartialEq)]

@@ -18,7 +18,7 @@ use super::{StudioConfig, StudioError, person_at};
 use crate::engine::camera::{Camera, RadialDistortion};
 use crate::engine::motion::{MotionClip, RootMode};
 use crate::engine::pose::{self, Side};
-use crate::engine::rig;
+use crate::engine::studio::rig;
 use crate::engine::voxel::Grid;
 
 /// How far inside the image border a body point must project: the radius of a limb (the

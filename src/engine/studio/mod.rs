@@ -22,6 +22,7 @@ pub mod disturb;
 pub mod framing;
 pub mod noise;
 pub mod render;
+pub mod rig;
 pub mod room;
 pub mod scene;
 pub mod shapes;
@@ -41,8 +42,8 @@ use crate::engine::bvh::{Bvh, BvhError};
 use crate::engine::calib::Correspondence;
 use crate::engine::camera::{Camera, CameraError, RadialDistortion};
 use crate::engine::motion::{self, MotionClip, MotionError, RootMode};
+use crate::engine::pose;
 use crate::engine::target::{CUBE50_JSON, Target};
-use crate::engine::{pose, rig};
 
 use disturb::{DisturbanceConfig, Schedule};
 use render::{CameraRenderer, RenderSettings};

@@ -61,7 +61,7 @@ pub fn person_hull(project: &Project, hull: Hull, seed_cm: Option<DVec3>) -> Hul
 
 /// The scorer of a hull with the project's weights.
 pub fn scorer_for<'a>(project: &'a Project, hull: &'a Hull) -> FrameScorer<'a> {
-    FrameScorer::new(&project.model, hull.grid, &hull.set, hull.arm_target())
+    FrameScorer::new(&project.model, hull.grid, &hull.set, hull.arm_voxels())
         .with_weights(project.fit.weights)
 }
 
@@ -77,7 +77,7 @@ pub fn scorer_indexed<'a>(
         &project.model,
         hull.grid,
         &hull.set,
-        hull.arm_target(),
+        hull.arm_voxels(),
         index,
     )
     .with_weights(project.fit.weights)

@@ -2,7 +2,7 @@ use super::*;
 use glam::DVec3;
 
 use crate::engine::project::{CameraImages, ProjectCamera};
-use crate::engine::rig;
+use crate::engine::studio::rig;
 
 /// A scratch folder removed on drop.
 struct Scratch(PathBuf);

@@ -9,7 +9,7 @@
 
 use glam::DVec3;
 
-use super::camera::{Camera, CameraError, RadialDistortion};
+use crate::engine::camera::{Camera, CameraError, RadialDistortion};
 
 /// Where the paper's cameras look: a little above the waist, the centre of the arm volume.
 pub const LOOK_AT_CM: DVec3 = DVec3::new(0.0, 0.0, 15.0);
