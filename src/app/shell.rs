@@ -289,7 +289,12 @@ impl WorkbenchApp {
         let textures = self.textures.as_ref();
         let frame = self.timeline.frame;
         match self.panel {
-            Panel::Overview => super::overview::ui(ui, doc),
+            Panel::Overview => {
+                let track = &self.track;
+                if let Some(panel) = super::overview::ui(ui, doc, data, textures, track) {
+                    self.panel = panel;
+                }
+            }
             Panel::Calibrate => self.calibrate.ui(ui, doc).apply(doc),
             Panel::Silhouettes => {
                 let images = data.map(|d| d.images.as_slice());

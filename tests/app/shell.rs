@@ -223,3 +223,32 @@ fn a_black_frame_is_carved_from_the_other_cameras_and_said_in_the_status_bar() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_overview_says_what_to_do_next_and_opens_that_panel() {
+    let path = project_copy("project_overview_test");
+    let mut harness = harness(&path);
+    wait_for_frame(&mut harness);
+    harness.run();
+    assert_eq!(
+        harness.state().panel,
+        Panel::Overview,
+        "a newcomer lands here"
+    );
+    // The studio project is calibrated, carved and posed: tracking is what is left.
+    assert!(
+        harness
+            .query_by_label_contains("Next: track the sequence")
+            .is_some(),
+        "the next step is named"
+    );
+    assert_eq!(
+        harness.query_all_by_label("done").count(),
+        3,
+        "calibrated, carved, posed"
+    );
+    assert_eq!(harness.query_all_by_label("to do").count(), 1);
+    harness.get_by_label("Open Track").click();
+    harness.run();
+    assert_eq!(harness.state().panel, Panel::Track);
+}
