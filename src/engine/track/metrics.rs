@@ -233,15 +233,15 @@ impl RunSummary {
             )
         };
         Some(format!(
-            "vs truth: elbow {:.2} cm mean / {:.2} max, wrist {:.2} cm mean / {:.2} max, angle RMSE {:.2} deg ({:.2} all){low}, lost {} frames (a wrist > {} cm off), waist {:.2} cm",
+            "vs truth: elbow {:.2} cm mean / {:.2} max, wrist {:.2} cm mean / {:.2} max, angle RMSE {:.2} deg ({:.2} all){low}, frames lost (a wrist > {} cm off): {}, waist {:.2} cm",
             m.elbow_err_cm.mean,
             m.elbow_err_cm.max,
             m.wrist_err_cm.mean,
             m.wrist_err_cm.max,
             m.angle_rmse_deg,
             m.angle_rmse_all_deg,
-            m.lost_frames,
             LOST_WRIST_CM,
+            m.lost_frames,
             m.torso_err_cm.mean
         ))
     }
