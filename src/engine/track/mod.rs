@@ -395,50 +395,70 @@ pub fn track_with(
     });
     let mut kept_bytes = 0;
     let mut pipeline_ms = Vec::new();
-    for index in initial.frame..count {
-        if cancel.load(Ordering::Relaxed) {
-            return Err(TrackError::Cancelled);
+    // Frames are decoded ahead on another thread while the current one is fitted (at most
+    // PREFETCH_FRAMES waiting), unless the volumes are reused.
+    std::thread::scope(|scope| -> Result<(), TrackError> {
+        let (send, decoded) = std::sync::mpsc::sync_channel(PREFETCH_FRAMES);
+        if reuse.is_none() {
+            scope.spawn(move || {
+                for index in initial.frame..count {
+                    if send.send(pipeline.load_frame_tolerant(index)).is_err() {
+                        break;
+                    }
+                }
+            });
         }
-        let carved = match reuse.and_then(|c| c.frames.get(index - initial.frame)) {
-            Some(frame) => frame.clone(),
-            None => {
-                let t = Instant::now();
-                let (hull, faults) = frame_hull(pipeline, index)?;
-                // The person is where the first run's torso was last (at the start: the
-                // initial pose).
-                let seed = trackers
-                    .first()
-                    .map_or(initial.placement.position_cm, Tracker::position_cm);
-                let hull =
-                    hull.map(|h| frame::person_hull(project, h, Some(DVec3::from_array(seed))));
-                CarvedFrame {
-                    hull,
-                    faults,
-                    ms: t.elapsed().as_secs_f64() * 1e3,
+        for index in initial.frame..count {
+            if cancel.load(Ordering::Relaxed) {
+                return Err(TrackError::Cancelled);
+            }
+            let carved = match reuse.and_then(|c| c.frames.get(index - initial.frame)) {
+                Some(frame) => frame.clone(),
+                None => {
+                    let t = Instant::now();
+                    let loaded = match decoded.recv() {
+                        Ok(loaded) => loaded?,
+                        // No decoder (the reused volumes ran out): decode here.
+                        Err(_) => pipeline.load_frame_tolerant(index)?,
+                    };
+                    let (hull, faults) = pipeline.process_loaded(&loaded)?.into_hull();
+                    // The person is where the first run's torso was last (at the start: the
+                    // initial pose).
+                    let seed = trackers
+                        .first()
+                        .map_or(initial.placement.position_cm, Tracker::position_cm);
+                    let hull =
+                        hull.map(|h| frame::person_hull(project, h, Some(DVec3::from_array(seed))));
+                    CarvedFrame {
+                        hull,
+                        faults,
+                        ms: t.elapsed().as_secs_f64() * 1e3,
+                    }
+                }
+            };
+            pipeline_ms.push(carved.ms);
+            let scorer = carved.hull.as_ref().map(|h| frame::scorer_for(project, h));
+            let input = FrameInput {
+                index,
+                scorer,
+                faults: carved.faults.clone(),
+            };
+            for tracker in &mut trackers {
+                tracker.step(project, &input);
+            }
+            drop(input);
+            if let Some(k) = &mut kept {
+                kept_bytes += CarvedFrames::bytes(&carved);
+                if kept_bytes > CarvedFrames::BUDGET_BYTES {
+                    kept = None;
+                } else {
+                    k.frames.push(carved);
                 }
             }
-        };
-        pipeline_ms.push(carved.ms);
-        let scorer = carved.hull.as_ref().map(|h| frame::scorer_for(project, h));
-        let input = FrameInput {
-            index,
-            scorer,
-            faults: carved.faults.clone(),
-        };
-        for tracker in &mut trackers {
-            tracker.step(project, &input);
+            progress(index - initial.frame + 1, total);
         }
-        drop(input);
-        if let Some(k) = &mut kept {
-            kept_bytes += CarvedFrames::bytes(&carved);
-            if kept_bytes > CarvedFrames::BUDGET_BYTES {
-                kept = None;
-            } else {
-                k.frames.push(carved);
-            }
-        }
-        progress(index - initial.frame + 1, total);
-    }
+        Ok(())
+    })?;
     let pipeline_ms = median(&mut pipeline_ms);
     let runs = trackers
         .into_iter()
@@ -459,13 +479,9 @@ pub fn torso_observable(project: &Project) -> bool {
         )
 }
 
+/// Frames the tracking loop decodes ahead of the one it fits: enough to hide a slow read,
+/// few enough to stay a few megabytes (4 cameras of 640 x 480 are 3.7 MB a frame).
+pub const PREFETCH_FRAMES: usize = 2;
+
 /// Frame rate assumed when the project names none (the paper's era of video).
 pub const DEFAULT_FPS: f64 = 30.0;
-
-/// The frame's hull, or none when too few cameras could be used, with the faults.
-fn frame_hull(
-    pipeline: &FramePipeline,
-    index: usize,
-) -> Result<(Option<Hull>, Vec<Fault>), TrackError> {
-    Ok(pipeline.process_tolerant(index)?.into_hull())
-}
