@@ -11,7 +11,9 @@ use super::Level;
 use super::document::Document;
 use super::frame_worker::FrameData;
 use super::jobs::Job;
+use super::shell::PanelContext;
 use super::views::{self, FrameTextures, MaskView, PART_COLOURS};
+use super::volume::VolumePanel;
 use crate::engine::fit::{self, FitResult};
 use crate::engine::model::{ArmModel, Part};
 use crate::engine::pose::PARAM_NAMES;
@@ -145,6 +147,34 @@ impl Default for PosePanel {
 }
 
 impl PosePanel {
+    /// The whole panel: the settings column on the left, the 3D view on the right, the
+    /// cameras' images with the model between; returns what the settings asked for.
+    pub fn ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        ctx: &PanelContext<'_>,
+        view: &mut VolumePanel,
+    ) -> Command {
+        let mut command = Command::None;
+        egui::Panel::left("pose_side")
+            .default_size(SIDE_WIDTH)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    command = self.side_ui(ui, ctx.doc, ctx.data, ctx.frame);
+                });
+            });
+        let pose = ctx
+            .doc
+            .project
+            .initial_pose
+            .map(|p| (p.placement, p.params_deg));
+        egui::Panel::right("pose_view")
+            .default_size(ui.available_width() * 0.45)
+            .show(ui, |ui| view.view_ui(ui, ctx.doc, ctx.data, pose, None));
+        self.images_ui(ui, ctx.doc, ctx.textures, ctx.status);
+        command
+    }
+
     /// Settings column and camera images; the App draws the 3D view in `view_rect`.
     pub fn side_ui(
         &mut self,

@@ -310,133 +310,84 @@ impl WorkbenchApp {
                 self.volume.ui(ui, doc, data, pose, &status).apply(doc);
             }
             Panel::Pose => {
-                let mut command = pose::Command::None;
-                egui::Panel::left("pose_side")
-                    .default_size(pose::SIDE_WIDTH)
-                    .show(ui, |ui| {
-                        egui::ScrollArea::vertical().show(ui, |ui| {
-                            command = self.pose.side_ui(ui, doc, data, frame);
-                        });
-                    });
-                let pose = doc
-                    .project
-                    .initial_pose
-                    .map(|p| (p.placement, p.params_deg));
-                egui::Panel::right("pose_view")
-                    .default_size(ui.available_width() * 0.45)
-                    .show(ui, |ui| self.volume.view_ui(ui, doc, data, pose, None));
-                self.pose.images_ui(ui, doc, textures, &status);
-                let outcome = match command {
-                    pose::Command::Auto => Some(match self.pose.start_auto(doc, data, frame) {
-                        Ok(text) => (Level::Info, text),
-                        Err(text) => (Level::Warning, text),
-                    }),
-                    command => command.apply(doc, data).map(|text| (Level::Info, text)),
+                let ctx = PanelContext {
+                    doc,
+                    data,
+                    textures,
+                    frame,
+                    status: &status,
                 };
-                if let Some((level, text)) = outcome {
-                    self.status.text = text;
-                    self.status.level = level;
-                }
+                let command = self.pose.ui(ui, &ctx, &mut self.volume);
+                self.apply(PanelCommand::Pose(command));
             }
             Panel::Track => {
-                let mut command = track::Command::None;
-                egui::Panel::left("track_side")
-                    .default_size(track::SIDE_WIDTH)
-                    .show(ui, |ui| {
-                        egui::ScrollArea::vertical().show(ui, |ui| {
-                            command = self.track.side_ui(ui, doc);
-                        });
-                    });
-                // At least the share the plots need; the panel is sized on the first frame,
-                // before tracking ran, so a default alone would shrink it to the hint text.
-                let plots_height = ui.available_height() * 0.55;
-                egui::Panel::top("track_plots")
-                    .default_size(plots_height)
-                    .min_size(plots_height)
-                    .resizable(true)
-                    .show(ui, |ui| {
-                        egui::ScrollArea::vertical().show(ui, |ui| {
-                            let c = self.track.plots_ui(ui, doc, frame);
-                            if c != track::Command::None {
-                                command = c;
-                            }
-                        });
-                    });
-                let pose = self
-                    .track
-                    .primary()
-                    .and_then(|r| track::TrackPanel::pose_at(r, frame));
-                // The other run is drawn on the primary's torso.
-                let ghost = self
-                    .track
-                    .secondary()
-                    .and_then(|r| track::TrackPanel::pose_at(r, frame))
-                    .map(|(_, params)| params);
-                egui::Panel::right("track_view")
-                    .default_size(ui.available_width() * 0.5)
-                    .show(ui, |ui| self.volume.view_ui(ui, doc, data, pose, ghost));
-                track_images_ui(ui, doc, textures, pose, ghost, &status);
-                match command {
-                    track::Command::None => {}
-                    track::Command::SetFilter(f) => doc.edit("filter", |p| p.filter = f),
-                    track::Command::SetFit(f) => doc.edit("fit", |p| p.fit = f),
-                    track::Command::GoTo(f) => {
-                        self.timeline.frame = f.min(doc.project.frame_count.saturating_sub(1));
-                    }
-                    track::Command::Export(format) => {
-                        let dir = doc.path.parent().map(std::path::Path::to_path_buf);
-                        self.dialogs.open(Purpose::ExportTrack(format), dir);
-                    }
-                    track::Command::ExportHull => {
-                        let dir = doc.path.parent().map(std::path::Path::to_path_buf);
-                        self.dialogs.open(Purpose::ExportHull, dir);
-                    }
+                let ctx = PanelContext {
+                    doc,
+                    data,
+                    textures,
+                    frame,
+                    status: &status,
+                };
+                let command = self.track.ui(ui, &ctx, &mut self.volume);
+                self.apply(PanelCommand::Track(command));
+            }
+        }
+    }
+
+    /// Applies what a panel asked for: the one place a panel's command changes the project,
+    /// the timeline, the dialogs or the status line.
+    fn apply(&mut self, command: PanelCommand) {
+        let Some(doc) = self.doc.as_mut() else {
+            return;
+        };
+        let data = self.frame_data.as_ref();
+        match command {
+            PanelCommand::Pose(pose::Command::Auto) => {
+                let (level, text) = match self.pose.start_auto(doc, data, self.timeline.frame) {
+                    Ok(text) => (Level::Info, text),
+                    Err(text) => (Level::Warning, text),
+                };
+                self.status.text = text;
+                self.status.level = level;
+            }
+            PanelCommand::Pose(command) => {
+                if let Some(text) = command.apply(doc, data) {
+                    self.status.text = text;
+                    self.status.level = Level::Info;
                 }
             }
+            PanelCommand::Track(command) => match command {
+                track::Command::None => {}
+                track::Command::SetFilter(f) => doc.edit("filter", |p| p.filter = f),
+                track::Command::SetFit(f) => doc.edit("fit", |p| p.fit = f),
+                track::Command::GoTo(f) => {
+                    self.timeline.frame = f.min(doc.project.frame_count.saturating_sub(1));
+                }
+                track::Command::Export(format) => {
+                    let dir = doc.path.parent().map(std::path::Path::to_path_buf);
+                    self.dialogs.open(Purpose::ExportTrack(format), dir);
+                }
+                track::Command::ExportHull => {
+                    let dir = doc.path.parent().map(std::path::Path::to_path_buf);
+                    self.dialogs.open(Purpose::ExportHull, dir);
+                }
+            },
         }
     }
 }
 
-/// The cameras' images with the primary run's model outline and the other run's as a ghost.
-fn track_images_ui(
-    ui: &mut egui::Ui,
-    doc: &super::Document,
-    textures: Option<&super::views::FrameTextures>,
-    pose: Option<(crate::engine::pose::TorsoPlacement, [f64; 8])>,
-    ghost: Option<[f64; 8]>,
-    status: &str,
-) {
-    let Some(t) = textures else {
-        ui.label(status);
-        return;
-    };
-    let names: Vec<String> = doc.project.cameras.iter().map(|c| c.name.clone()).collect();
-    let model = &doc.project.model;
-    let solid = pose.map(|(pl, p)| super::views::model_wireframe(model, &pl, &p));
-    let faint = pose
-        .zip(ghost)
-        .map(|((pl, _), g)| super::views::model_wireframe(model, &pl, &g));
-    let cameras: Vec<_> = doc
-        .project
-        .cameras
-        .iter()
-        .map(|c| c.camera().ok())
-        .collect();
-    super::views::camera_grid_ui(
-        ui,
-        t,
-        &names,
-        super::views::MaskView::ImageOnly,
-        |painter, c, sfi| {
-            let Some(Some(cam)) = cameras.get(c) else {
-                return;
-            };
-            if let Some(seg) = &faint {
-                super::views::draw_projected(painter, cam, sfi, seg, 90);
-            }
-            if let Some(seg) = &solid {
-                super::views::draw_projected(painter, cam, sfi, seg, 240);
-            }
-        },
-    );
+/// A command of the Pose or Track panel, applied by [`WorkbenchApp::apply`].
+enum PanelCommand {
+    Pose(pose::Command),
+    Track(track::Command),
+}
+
+/// What a panel draws from: the project, the current frame's data and textures, the frame
+/// shown and the status text for an image area still waiting.
+pub struct PanelContext<'a> {
+    pub doc: &'a super::Document,
+    pub data: Option<&'a super::frame_worker::FrameData>,
+    pub textures: Option<&'a super::views::FrameTextures>,
+    pub frame: usize,
+    pub status: &'a str,
 }

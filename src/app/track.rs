@@ -17,7 +17,9 @@ use egui_plot::{HLine, Line, Plot, PlotPoints, Span, VLine};
 
 use super::document::Document;
 use super::jobs::Job;
+use super::shell::PanelContext;
 use super::views::PART_COLOURS;
+use super::volume::VolumePanel;
 use crate::engine::fault::FaultTally;
 use crate::engine::filter::{Coefficients, Order, PoseFilterConfig, SigmaV};
 use crate::engine::fit::FitConfig;
@@ -255,6 +257,51 @@ impl TrackPanel {
             .iter()
             .find(|f| f.index == frame)
             .map(|f| (f.placement, f.params_deg))
+    }
+
+    /// The whole panel: the settings and runs on the left, the plots on top, the 3D view
+    /// on the right and the cameras' images with both runs' models; returns what was asked.
+    pub fn ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        ctx: &PanelContext<'_>,
+        view: &mut VolumePanel,
+    ) -> Command {
+        let (doc, frame) = (ctx.doc, ctx.frame);
+        let mut command = Command::None;
+        egui::Panel::left("track_side")
+            .default_size(SIDE_WIDTH)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    command = self.side_ui(ui, doc);
+                });
+            });
+        // At least the share the plots need; the panel is sized on the first frame,
+        // before tracking ran, so a default alone would shrink it to the hint text.
+        let plots_height = ui.available_height() * 0.55;
+        egui::Panel::top("track_plots")
+            .default_size(plots_height)
+            .min_size(plots_height)
+            .resizable(true)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    let c = self.plots_ui(ui, doc, frame);
+                    if c != Command::None {
+                        command = c;
+                    }
+                });
+            });
+        let pose = self.primary().and_then(|r| Self::pose_at(r, frame));
+        // The other run is drawn on the primary's torso.
+        let ghost = self
+            .secondary()
+            .and_then(|r| Self::pose_at(r, frame))
+            .map(|(_, params)| params);
+        egui::Panel::right("track_view")
+            .default_size(ui.available_width() * 0.5)
+            .show(ui, |ui| view.view_ui(ui, doc, ctx.data, pose, ghost));
+        track_images_ui(ui, doc, ctx.textures, pose, ghost, ctx.status);
+        command
     }
 
     pub fn side_ui(&mut self, ui: &mut egui::Ui, doc: &Document) -> Command {
@@ -694,4 +741,48 @@ pub fn export_run(
 ) -> anyhow::Result<()> {
     export::write(std::slice::from_ref(run), project, format, path)?;
     Ok(())
+}
+
+/// The cameras' images with the primary run's model outline and the other run's as a ghost.
+fn track_images_ui(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    textures: Option<&super::views::FrameTextures>,
+    pose: Option<(crate::engine::pose::TorsoPlacement, [f64; 8])>,
+    ghost: Option<[f64; 8]>,
+    status: &str,
+) {
+    let Some(t) = textures else {
+        ui.label(status);
+        return;
+    };
+    let names: Vec<String> = doc.project.cameras.iter().map(|c| c.name.clone()).collect();
+    let model = &doc.project.model;
+    let solid = pose.map(|(pl, p)| super::views::model_wireframe(model, &pl, &p));
+    let faint = pose
+        .zip(ghost)
+        .map(|((pl, _), g)| super::views::model_wireframe(model, &pl, &g));
+    let cameras: Vec<_> = doc
+        .project
+        .cameras
+        .iter()
+        .map(|c| c.camera().ok())
+        .collect();
+    super::views::camera_grid_ui(
+        ui,
+        t,
+        &names,
+        super::views::MaskView::ImageOnly,
+        |painter, c, sfi| {
+            let Some(Some(cam)) = cameras.get(c) else {
+                return;
+            };
+            if let Some(seg) = &faint {
+                super::views::draw_projected(painter, cam, sfi, seg, 90);
+            }
+            if let Some(seg) = &solid {
+                super::views::draw_projected(painter, cam, sfi, seg, 240);
+            }
+        },
+    );
 }
