@@ -11,7 +11,7 @@ use super::Level;
 use super::document::Document;
 use super::frame_worker::FrameData;
 use super::jobs::Job;
-use super::shell::PanelContext;
+use super::shell::{PanelContext, side_column};
 use super::views::{self, FrameTextures, MaskView, PART_COLOURS};
 use super::volume::VolumePanel;
 use crate::engine::fit::{self, FitResult};
@@ -155,14 +155,9 @@ impl PosePanel {
         ctx: &PanelContext<'_>,
         view: &mut VolumePanel,
     ) -> Command {
-        let mut command = Command::None;
-        egui::Panel::left("pose_side")
-            .default_size(SIDE_WIDTH)
-            .show(ui, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| {
-                    command = self.side_ui(ui, ctx.doc, ctx.data, ctx.frame);
-                });
-            });
+        let command = side_column(ui, "pose_side", SIDE_WIDTH, |ui| {
+            self.side_ui(ui, ctx.doc, ctx.data, ctx.frame)
+        });
         let pose = ctx
             .doc
             .project

@@ -309,7 +309,7 @@ impl WorkbenchApp {
                     .map(|p| (p.placement, p.params_deg));
                 self.volume.ui(ui, doc, data, pose, &status).apply(doc);
             }
-            Panel::Pose => {
+            panel @ (Panel::Pose | Panel::Track) => {
                 let ctx = PanelContext {
                     doc,
                     data,
@@ -317,19 +317,12 @@ impl WorkbenchApp {
                     frame,
                     status: &status,
                 };
-                let command = self.pose.ui(ui, &ctx, &mut self.volume);
-                self.apply(PanelCommand::Pose(command));
-            }
-            Panel::Track => {
-                let ctx = PanelContext {
-                    doc,
-                    data,
-                    textures,
-                    frame,
-                    status: &status,
+                let command = if panel == Panel::Pose {
+                    PanelCommand::Pose(self.pose.ui(ui, &ctx, &mut self.volume))
+                } else {
+                    PanelCommand::Track(self.track.ui(ui, &ctx, &mut self.volume))
                 };
-                let command = self.track.ui(ui, &ctx, &mut self.volume);
-                self.apply(PanelCommand::Track(command));
+                self.apply(command);
             }
         }
     }
@@ -380,6 +373,19 @@ impl WorkbenchApp {
 enum PanelCommand {
     Pose(pose::Command),
     Track(track::Command),
+}
+
+/// A panel's settings column on the left, scrolling, `width` points wide.
+pub fn side_column<R>(
+    ui: &mut egui::Ui,
+    id: &'static str,
+    width: f32,
+    add: impl FnOnce(&mut egui::Ui) -> R,
+) -> R {
+    egui::Panel::left(id)
+        .default_size(width)
+        .show(ui, |ui| egui::ScrollArea::vertical().show(ui, add).inner)
+        .inner
 }
 
 /// What a panel draws from: the project, the current frame's data and textures, the frame

@@ -20,7 +20,7 @@ use plots::{fault_tally, track_images_ui};
 
 use super::document::Document;
 use super::jobs::Job;
-use super::shell::PanelContext;
+use super::shell::{PanelContext, side_column};
 use super::views::PART_COLOURS;
 use super::volume::VolumePanel;
 use crate::engine::filter::{Coefficients, Order, PoseFilterConfig, SigmaV};
@@ -270,14 +270,7 @@ impl TrackPanel {
         view: &mut VolumePanel,
     ) -> Command {
         let (doc, frame) = (ctx.doc, ctx.frame);
-        let mut command = Command::None;
-        egui::Panel::left("track_side")
-            .default_size(SIDE_WIDTH)
-            .show(ui, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| {
-                    command = self.side_ui(ui, doc);
-                });
-            });
+        let mut command = side_column(ui, "track_side", SIDE_WIDTH, |ui| self.side_ui(ui, doc));
         // At least the share the plots need; the panel is sized on the first frame,
         // before tracking ran, so a default alone would shrink it to the hint text.
         let plots_height = ui.available_height() * 0.55;
