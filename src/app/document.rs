@@ -85,13 +85,8 @@ impl Document {
     /// Solves every camera from its clicks; a solved camera's matrix goes into the project
     /// (a camera without enough clicks keeps the matrix it has, e.g. an imported one).
     fn solve_all(&mut self) {
-        let config = self.project.calibration;
-        self.calibration = self
-            .project
-            .solve_cameras(&self.target, &config)
-            .into_iter()
-            .map(|r| r.map_err(|e| e.to_string()))
-            .collect();
+        let all: Vec<usize> = (0..self.project.cameras.len()).collect();
+        self.solve_some(&all);
     }
 
     /// Solves the cameras `which` again (the others keep their solve).

@@ -449,26 +449,14 @@ impl PosePanel {
         textures: Option<&FrameTextures>,
         status: &str,
     ) {
-        let Some(t) = textures else {
-            ui.label(status);
-            return;
-        };
-        let names: Vec<String> = doc.project.cameras.iter().map(|c| c.name.clone()).collect();
-        let segments = doc
+        let outline: Vec<_> = doc
             .project
             .initial_pose
-            .map(|p| views::model_wireframe(&doc.project.model, &p.placement, &p.params_deg));
-        let cameras: Vec<_> = doc
-            .project
-            .cameras
-            .iter()
-            .map(|c| c.camera().ok())
+            .map(|p| views::model_wireframe(&doc.project.model, &p.placement, &p.params_deg))
+            .map(|segments| (segments, OUTLINE_ALPHA))
+            .into_iter()
             .collect();
-        views::camera_grid_ui(ui, t, &names, self.view, |painter, c, screen_from_image| {
-            if let (Some(seg), Some(Some(cam))) = (&segments, cameras.get(c)) {
-                views::draw_projected(painter, cam, screen_from_image, seg, OUTLINE_ALPHA);
-            }
-        });
+        views::outlined_images_ui(ui, doc, textures, self.view, &outline, status);
     }
 }
 

@@ -9,6 +9,7 @@ use egui::emath::TSTransform;
 use egui::{Color32, ColorImage, Rect, Stroke, TextureHandle, TextureOptions, pos2, vec2};
 use glam::DVec3;
 
+use super::document::Document;
 use super::frame_worker::FrameData;
 use crate::engine::camera::Camera;
 use crate::engine::mask::Mask;
@@ -191,13 +192,16 @@ pub fn camera_grid_ui(
     cells
 }
 
+/// The model's outline: per segment its part and its two ends (world cm).
+pub type Wireframe = Vec<(Part, DVec3, DVec3)>;
+
 /// The arm model at a pose as world-space segments, per part: each elliptic cylinder's two
 /// end ellipses and [`LENGTHWISE_LINES`] lines along it.
 pub fn model_wireframe(
     model: &ArmModel,
     placement: &TorsoPlacement,
     params_deg: &[f64; PARAM_COUNT],
-) -> Vec<(Part, DVec3, DVec3)> {
+) -> Wireframe {
     let poses = model.part_poses(placement, params_deg);
     let mut out = Vec::new();
     for part in Part::ALL {
@@ -247,4 +251,34 @@ pub fn draw_projected(
             Stroke::new(1.5, colour),
         );
     }
+}
+
+/// The cameras' images (`view`) with model outlines drawn over them, each `(segments, alpha)`
+/// in turn (a ghost first, then the solid one); `status` where no frame is there yet.
+pub fn outlined_images_ui(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    textures: Option<&FrameTextures>,
+    view: MaskView,
+    outlines: &[(Wireframe, u8)],
+    status: &str,
+) {
+    let Some(t) = textures else {
+        ui.label(status);
+        return;
+    };
+    let names: Vec<String> = doc.project.cameras.iter().map(|c| c.name.clone()).collect();
+    let cameras: Vec<_> = doc
+        .project
+        .cameras
+        .iter()
+        .map(|c| c.camera().ok())
+        .collect();
+    camera_grid_ui(ui, t, &names, view, |painter, c, screen_from_image| {
+        if let Some(Some(cam)) = cameras.get(c) {
+            for (segments, alpha) in outlines {
+                draw_projected(painter, cam, screen_from_image, segments, *alpha);
+            }
+        }
+    });
 }

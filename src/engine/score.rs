@@ -38,6 +38,10 @@ use super::model::{ArmModel, Part, PartPose};
 use super::pose::{PARAM_COUNT, Side, TorsoPlacement};
 use super::voxel::{Grid, VoxelSet};
 
+mod index;
+
+pub use index::HullIndex;
+
 /// A part with less than this share of its volume inside the grid cannot be judged.
 pub const MIN_INSIDE_SHARE: f64 = 0.3;
 
@@ -154,33 +158,6 @@ struct Lattices {
 impl Lattices {
     fn get(&self, coarse: bool) -> &[DVec3] {
         if coarse { &self.coarse } else { &self.fine }
-    }
-}
-
-/// What scoring needs of a hull beyond its voxels, computed once per hull: a pose edit in the
-/// workbench re-scores against the same hull without redoing it
-/// ([`FrameScorer::with_index`]).
-#[derive(Clone, Debug)]
-pub struct HullIndex {
-    /// Linear indices of the hull's voxels.
-    occupied: Vec<u32>,
-    /// Their centres (world cm), in the same order.
-    centres: Vec<DVec3>,
-    /// The hull eroded once and twice (6-neighbourhood).
-    eroded: [VoxelSet; 2],
-}
-
-impl HullIndex {
-    pub fn new(grid: &Grid, hull: &VoxelSet) -> Self {
-        let occupied: Vec<u32> = hull.indices().map(|i| i as u32).collect();
-        let once = hull.eroded(grid.dims);
-        let twice = once.eroded(grid.dims);
-        let centres = grid.centers_of(&occupied);
-        Self {
-            occupied,
-            centres,
-            eroded: [once, twice],
-        }
     }
 }
 

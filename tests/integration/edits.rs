@@ -2,25 +2,34 @@
 //! cuts and carves exactly what a pipeline built afresh for them does, and a run tracked
 //! later on the kept volumes (the Kalman toggle) is the run a pass over both gives.
 
+use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 
 use voxarm::engine::change::Change;
 use voxarm::engine::pipeline::FramePipeline;
+use voxarm::engine::project::Project;
 use voxarm::engine::silhouette::{SilhouetteMode, Threshold};
 use voxarm::engine::studio::{self, StudioConfig};
 use voxarm::engine::track::{self, KalmanRuns, Volumes};
 
-#[test]
-fn settings_taken_in_place_carve_what_a_fresh_pipeline_carves() {
-    let dir = std::env::temp_dir().join(format!("voxarm-test-edits-{}", std::process::id()));
+/// A calibrated studio render of `frames` frames in its own folder `voxarm-test-NAME-PID`:
+/// the folder, the project file and the project.
+fn calibrated_studio(name: &str, frames: usize) -> (PathBuf, PathBuf, Project) {
+    let dir = std::env::temp_dir().join(format!("voxarm-test-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let config = StudioConfig {
-        frames: 2,
+        frames,
         ..Default::default()
     };
     studio::generate(&config, &dir, &|_, _| {}, &AtomicBool::new(false)).unwrap();
     let path = dir.join("project.json");
     let project = super::track::calibrate(&path);
+    (dir, path, project)
+}
+
+#[test]
+fn settings_taken_in_place_carve_what_a_fresh_pipeline_carves() {
+    let (dir, path, project) = calibrated_studio("edits", 2);
     let mut pipeline = FramePipeline::new(project.clone(), &path).unwrap();
     let (_, before) = pipeline.process(1).unwrap();
 
@@ -45,15 +54,7 @@ fn settings_taken_in_place_carve_what_a_fresh_pipeline_carves() {
 
 #[test]
 fn a_run_tracked_later_on_the_kept_volumes_equals_a_pass_over_both() {
-    let dir = std::env::temp_dir().join(format!("voxarm-test-kept-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let config = StudioConfig {
-        frames: 8,
-        ..Default::default()
-    };
-    studio::generate(&config, &dir, &|_, _| {}, &AtomicBool::new(false)).unwrap();
-    let path = dir.join("project.json");
-    let project = super::track::calibrate(&path);
+    let (dir, path, project) = calibrated_studio("kept", 8);
     let filter = project.filter.clone();
     let pipeline = FramePipeline::new(project, &path).unwrap();
     let none = AtomicBool::new(false);

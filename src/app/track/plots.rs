@@ -277,37 +277,18 @@ pub(super) fn track_images_ui(
     ghost: Option<[f64; 8]>,
     status: &str,
 ) {
-    let Some(t) = textures else {
-        ui.label(status);
-        return;
-    };
-    let names: Vec<String> = doc.project.cameras.iter().map(|c| c.name.clone()).collect();
     let model = &doc.project.model;
-    let solid = pose.map(|(pl, p)| views::model_wireframe(model, &pl, &p));
     let faint = pose
         .zip(ghost)
-        .map(|((pl, _), g)| views::model_wireframe(model, &pl, &g));
-    let cameras: Vec<_> = doc
-        .project
-        .cameras
-        .iter()
-        .map(|c| c.camera().ok())
-        .collect();
-    views::camera_grid_ui(
+        .map(|((pl, _), g)| (views::model_wireframe(model, &pl, &g), 90));
+    let solid = pose.map(|(pl, p)| (views::model_wireframe(model, &pl, &p), 240));
+    let outlines: Vec<_> = faint.into_iter().chain(solid).collect();
+    views::outlined_images_ui(
         ui,
-        t,
-        &names,
+        doc,
+        textures,
         views::MaskView::ImageOnly,
-        |painter, c, sfi| {
-            let Some(Some(cam)) = cameras.get(c) else {
-                return;
-            };
-            if let Some(seg) = &faint {
-                views::draw_projected(painter, cam, sfi, seg, 90);
-            }
-            if let Some(seg) = &solid {
-                views::draw_projected(painter, cam, sfi, seg, 240);
-            }
-        },
+        &outlines,
+        status,
     );
 }

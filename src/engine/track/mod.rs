@@ -25,6 +25,7 @@
 //! the run: the camera is left out of that frame and the fault recorded.
 
 use glam::DVec3;
+use std::borrow::Cow;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
@@ -412,8 +413,9 @@ pub fn track_with(
             if cancel.load(Ordering::Relaxed) {
                 return Err(TrackError::Cancelled);
             }
+            // A kept frame is read in place; a carved one is owned (and kept if asked).
             let carved = match reuse.and_then(|c| c.frames.get(index - initial.frame)) {
-                Some(frame) => frame.clone(),
+                Some(frame) => Cow::Borrowed(frame),
                 None => {
                     let t = Instant::now();
                     let loaded = match decoded.recv() {
@@ -429,11 +431,11 @@ pub fn track_with(
                         .map_or(initial.placement.position_cm, Tracker::position_cm);
                     let hull =
                         hull.map(|h| frame::person_hull(project, h, Some(DVec3::from_array(seed))));
-                    CarvedFrame {
+                    Cow::Owned(CarvedFrame {
                         hull,
                         faults,
                         ms: t.elapsed().as_secs_f64() * 1e3,
-                    }
+                    })
                 }
             };
             pipeline_ms.push(carved.ms);
@@ -452,7 +454,7 @@ pub fn track_with(
                 if kept_bytes > CarvedFrames::BUDGET_BYTES {
                     kept = None;
                 } else {
-                    k.frames.push(carved);
+                    k.frames.push(carved.into_owned());
                 }
             }
             progress(index - initial.frame + 1, total);
