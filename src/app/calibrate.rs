@@ -7,6 +7,7 @@
 //! image pixels exactly at any zoom. The panel owns only UI state; edits leave as a
 //! [`Command`] the App applies to the project.
 
+use crate::engine::change::Change;
 use std::collections::HashMap;
 use std::path::PathBuf;
 
@@ -15,6 +16,7 @@ use egui::{Color32, PointerButton, Pos2, Rect, Sense, Stroke, Vec2, pos2, vec2};
 use glam::{DVec2, DVec3};
 
 use super::document::Document as LoadedProject;
+use super::shell::PanelContext;
 use crate::engine::calib::{CalibConfig, CalibReport, Correspondence, Method};
 use crate::engine::pipeline::{CameraImage, PipelineError, camera_image_path, load_camera_image};
 use crate::engine::project::ProjectCamera;
@@ -70,21 +72,30 @@ impl Command {
                 camera,
                 point,
                 pixel_px,
-            } => doc.edit(&format!("click {camera} {point}"), |p| {
-                let Some(cam) = p.cameras.get_mut(camera) else {
-                    return;
-                };
-                match cam.correspondences.iter_mut().find(|c| c.point == point) {
-                    Some(c) => c.pixel_px = pixel_px,
-                    None => cam.correspondences.push(Correspondence { point, pixel_px }),
-                }
-            }),
-            Command::DeleteClick { camera, point } => doc.edit("delete click", |p| {
-                if let Some(cam) = p.cameras.get_mut(camera) {
-                    cam.correspondences.retain(|c| c.point != point);
-                }
-            }),
-            Command::SetSolver(config) => doc.edit("solver", |p| p.calibration = config),
+            } => doc.edit_as(
+                &format!("click {camera} {point}"),
+                Change::clicks(camera),
+                |p| {
+                    let Some(cam) = p.cameras.get_mut(camera) else {
+                        return;
+                    };
+                    match cam.correspondences.iter_mut().find(|c| c.point == point) {
+                        Some(c) => c.pixel_px = pixel_px,
+                        None => cam.correspondences.push(Correspondence { point, pixel_px }),
+                    }
+                },
+            ),
+            Command::DeleteClick { camera, point } => {
+                doc.edit_as("delete click", Change::clicks(camera), |p| {
+                    if let Some(cam) = p.cameras.get_mut(camera) {
+                        cam.correspondences.retain(|c| c.point != point);
+                    }
+                });
+            }
+            Command::SetSolver(config) => {
+                let all = Change::solver(doc.project.cameras.len());
+                doc.edit_as("solver", all, |p| p.calibration = config);
+            }
         }
     }
 }
@@ -134,7 +145,8 @@ impl CalibratePanel {
         self.image_from_screen.inverse()
     }
 
-    pub fn ui(&mut self, ui: &mut egui::Ui, loaded: &LoadedProject) -> Command {
+    pub fn ui(&mut self, ui: &mut egui::Ui, ctx: &PanelContext) -> Command {
+        let loaded = ctx.doc;
         let cameras = &loaded.project.cameras;
         if cameras.is_empty() {
             ui.label("This project has no cameras.");
@@ -192,6 +204,12 @@ impl CalibratePanel {
         let cam = &cameras[self.camera];
         let solve = loaded.calibration.get(self.camera);
         let report = solve.and_then(|s| s.as_ref().ok());
+        if loaded.is_solving(self.camera) {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label("Solving this camera again (the figures below are the last solve)");
+            });
+        }
         match solve {
             Some(Ok(r)) => summary_ui(ui, r),
             Some(Err(e)) => {

@@ -6,9 +6,10 @@
 //! key in quick succession (one slider drag) form one undo step.
 
 use std::path::{Path, PathBuf};
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use crate::engine::calib::CalibReport;
+use crate::engine::calib::{CalibConfig, CalibError, CalibReport, Correspondence, calibrate};
 use crate::engine::change::Change;
 use crate::engine::fsutil;
 use crate::engine::project::Project;
@@ -28,6 +29,25 @@ pub fn autosave_path(path: &Path) -> PathBuf {
     path.with_file_name(name)
 }
 
+/// How long an edit waits for its camera's solve before leaving it to a later frame: a DLT
+/// solve (under a millisecond) lands at once, a refined one does not hold the UI.
+const SOLVE_WAIT: Duration = Duration::from_millis(4);
+
+/// What one camera's solve was made from, to drop a result an edit has made stale.
+#[derive(Clone)]
+struct SolveInput {
+    camera: usize,
+    name: String,
+    image_size_px: [u32; 2],
+    correspondences: Vec<Correspondence>,
+    config: CalibConfig,
+}
+
+struct PendingSolve {
+    inputs: Vec<SolveInput>,
+    results: mpsc::Receiver<Vec<Result<CalibReport, CalibError>>>,
+}
+
 pub struct Document {
     pub path: PathBuf,
     pub project: Project,
@@ -42,6 +62,9 @@ pub struct Document {
     /// ([`Change::volume`]): the frame worker's key, so a pose or fit edit does not cut and
     /// carve again.
     pub frame_generation: u64,
+    /// The solve running off the UI thread, and the cameras waiting for the next one.
+    solving: Option<PendingSolve>,
+    queued: Vec<usize>,
     undo: Vec<Project>,
     redo: Vec<Project>,
     last_edit: Option<(String, Instant)>,
@@ -70,6 +93,8 @@ impl Document {
             truth,
             generation: 0,
             frame_generation: 0,
+            solving: None,
+            queued: Vec::new(),
             undo: Vec::new(),
             redo: Vec::new(),
             last_edit: None,
@@ -77,6 +102,7 @@ impl Document {
             restore_offer,
         };
         doc.solve_all();
+        doc.finish_solves();
         // The matrices solved from the stored clicks are derived data, not an edit.
         doc.saved = doc.project.clone();
         Ok(doc)
@@ -89,30 +115,170 @@ impl Document {
         self.solve_some(&all);
     }
 
-    /// Solves the cameras `which` again (the others keep their solve).
+    /// Solves the cameras `which` again (the others keep their solve) on a thread of its own:
+    /// a refined solve with leave-one-out residuals takes ~60 ms a camera, too long for the
+    /// UI thread. A solve that ends within [`SOLVE_WAIT`] (a DLT: under a millisecond) lands
+    /// at once; a longer one lands through [`Document::poll_solve`] on a later frame.
     fn solve_some(&mut self, which: &[usize]) {
-        let config = self.project.calibration;
         self.calibration
             .resize_with(self.project.cameras.len(), || {
                 Err("not solved yet".to_string())
             });
         for &i in which {
-            self.calibration[i] = self
-                .project
-                .solve_camera(i, &self.target, &config)
-                .map_err(|e| e.to_string());
+            if !self.queued.contains(&i) {
+                self.queued.push(i);
+            }
+        }
+        self.start_solve();
+        self.wait_solve(SOLVE_WAIT);
+    }
+
+    /// Starts solving the queued cameras unless a solve is running.
+    fn start_solve(&mut self) {
+        if self.solving.is_some() || self.queued.is_empty() {
+            return;
+        }
+        let config = self.project.calibration;
+        let inputs: Vec<SolveInput> = std::mem::take(&mut self.queued)
+            .into_iter()
+            .filter_map(|i| {
+                let cam = self.project.cameras.get(i)?;
+                Some(SolveInput {
+                    camera: i,
+                    name: cam.name.clone(),
+                    image_size_px: cam.image_size_px,
+                    correspondences: cam.correspondences.clone(),
+                    config,
+                })
+            })
+            .collect();
+        let (send, results) = mpsc::channel();
+        let (work, target) = (inputs.clone(), self.target.clone());
+        std::thread::spawn(move || {
+            let solved: Vec<_> = work
+                .iter()
+                .map(|w| {
+                    calibrate(
+                        &w.name,
+                        w.image_size_px,
+                        &target,
+                        &w.correspondences,
+                        &w.config,
+                    )
+                })
+                .collect();
+            // The document may be gone (the project closed): nothing waits for the result.
+            let _ = send.send(solved);
+        });
+        self.solving = Some(PendingSolve { inputs, results });
+    }
+
+    /// Waits up to `budget` for the running solve and takes its result. Returns whether a
+    /// solve landed.
+    fn wait_solve(&mut self, budget: Duration) -> bool {
+        let Some(pending) = &self.solving else {
+            return false;
+        };
+        let solved = match pending.results.recv_timeout(budget) {
+            Ok(solved) => solved,
+            Err(mpsc::RecvTimeoutError::Timeout) => return false,
+            Err(mpsc::RecvTimeoutError::Disconnected) => {
+                // The solver thread panicked: say so on its cameras rather than wait for ever.
+                let inputs = self.solving.take().map(|p| p.inputs).unwrap_or_default();
+                for w in inputs {
+                    self.calibration[w.camera] =
+                        Err("the solver failed; edit a click to solve again".into());
+                }
+                return true;
+            }
+        };
+        let Some(PendingSolve { inputs, .. }) = self.solving.take() else {
+            return false;
+        };
+        let mut moved = false;
+        for (w, result) in inputs.into_iter().zip(solved) {
+            // An edit made while it ran queued the camera again; a stale result is dropped.
+            let current = self.project.cameras.get(w.camera).is_some_and(|cam| {
+                cam.name == w.name
+                    && cam.image_size_px == w.image_size_px
+                    && cam.correspondences == w.correspondences
+            }) && self.project.calibration == w.config;
+            if !current {
+                continue;
+            }
+            if let Ok(r) = &result {
+                moved |= self.project.cameras[w.camera].store_solve(r);
+            }
+            self.calibration[w.camera] = result.map_err(|e| e.to_string());
+        }
+        if moved {
+            self.frame_generation += 1;
+        }
+        self.generation += 1;
+        self.start_solve();
+        true
+    }
+
+    /// Takes a finished solve (call once a UI frame). Returns whether one is still running,
+    /// so the caller keeps repainting until it lands.
+    pub fn poll_solve(&mut self) -> bool {
+        self.wait_solve(Duration::ZERO);
+        self.solving.is_some()
+    }
+
+    /// Whether camera `camera`'s solve is running or waiting to run.
+    pub fn is_solving(&self, camera: usize) -> bool {
+        self.queued.contains(&camera)
+            || self
+                .solving
+                .as_ref()
+                .is_some_and(|p| p.inputs.iter().any(|w| w.camera == camera))
+    }
+
+    /// Waits for every running and queued solve (opening a project, tests).
+    pub fn finish_solves(&mut self) {
+        while self.solving.is_some() {
+            self.wait_solve(Duration::from_secs(3600));
         }
     }
 
     /// Changes the project through `change`, as one undoable step (merged with the previous
     /// step when it has the same `key` and follows within [`MERGE_WINDOW`]).
+    /// What the edit touched is found by comparing the projects; a panel that knows it says
+    /// so with [`Document::edit_as`].
     pub fn edit(&mut self, key: &str, change: impl FnOnce(&mut Project)) {
+        self.edit_with(key, None, change);
+    }
+
+    /// [`Document::edit`] for an edit that declares what it touches (`touched`: the section and
+    /// the cameras), so only that is redone. Debug builds check the declaration against the
+    /// projects.
+    pub fn edit_as(&mut self, key: &str, touched: Change, change: impl FnOnce(&mut Project)) {
+        self.edit_with(key, Some(touched), change);
+    }
+
+    fn edit_with(
+        &mut self,
+        key: &str,
+        declared: Option<Change>,
+        change: impl FnOnce(&mut Project),
+    ) {
         let before = self.project.clone();
         change(&mut self.project);
         if self.project == before {
             return;
         }
-        let touched = Change::between(&before, &self.project);
+        let touched = match declared {
+            Some(declared) => {
+                debug_assert!(
+                    declared.covers(&Change::between(&before, &self.project)),
+                    "edit {key:?} declared {declared:?} but changed {:?}",
+                    Change::between(&before, &self.project)
+                );
+                declared
+            }
+            None => Change::between(&before, &self.project),
+        };
         self.changed(&before, &touched);
         let now = Instant::now();
         let merge = self

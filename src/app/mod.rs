@@ -511,6 +511,12 @@ impl eframe::App for WorkbenchApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
         self.poll_jobs();
+        if let Some(doc) = &mut self.doc
+            && doc.poll_solve()
+        {
+            // A refined solve runs off the UI thread; look again until it lands.
+            ctx.request_repaint_after(WORKER_POLL);
+        }
         if self.pose.auto_job.is_some() {
             // Collect the automatic pose even when the Pose panel is not shown.
             ctx.request_repaint_after(jobs::PROGRESS_REPAINT);

@@ -3,13 +3,14 @@
 //! thing to do said in words, the cameras with their calibration, and a thumbnail of each
 //! camera's current frame with its silhouette.
 
+use super::shell::PanelContext;
 use egui::Color32;
 
 use super::Panel;
 use super::document::Document;
 use super::frame_worker::FrameData;
 use super::track::TrackPanel;
-use super::views::{FrameTextures, MaskView, camera_grid_ui};
+use super::views::{MaskView, camera_grid_ui};
 use crate::engine::track::metrics::RunSummary;
 
 /// Where a step stands.
@@ -159,13 +160,8 @@ pub fn next_step(steps: &[Step]) -> Option<&Step> {
 }
 
 /// The Overview; returns the panel to go to when a step's button was pressed.
-pub fn ui(
-    ui: &mut egui::Ui,
-    doc: &Document,
-    data: Option<&FrameData>,
-    textures: Option<&FrameTextures>,
-    track: &TrackPanel,
-) -> Option<Panel> {
+pub fn ui(ui: &mut egui::Ui, ctx: &PanelContext, track: &TrackPanel) -> Option<Panel> {
+    let (doc, data, textures) = (ctx.doc, ctx.data, ctx.textures);
     let p = &doc.project;
     let mut goto = None;
     ui.heading(format!("{} — {} cameras", p.name, p.cameras.len()));

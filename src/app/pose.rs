@@ -5,6 +5,7 @@
 //! shown) and Auto (the automatic pose from the frame's hull alone, a worker job). The pose
 //! set here is the project's initial pose for tracking.
 
+use crate::engine::change::Change;
 use egui::Color32;
 
 use super::Level;
@@ -47,14 +48,14 @@ impl Command {
     pub fn apply(self, doc: &mut Document, data: Option<&FrameData>) -> Option<String> {
         match self {
             Command::SetPose(pose) => {
-                doc.edit("pose", |p| p.initial_pose = Some(pose));
+                doc.edit_as("pose", Change::pose(), |p| p.initial_pose = Some(pose));
                 None
             }
             Command::SetModel(model) => {
                 if let Err(e) = model.validate() {
                     return Some(format!("model not changed: {e}"));
                 }
-                doc.edit("model", |p| p.model = *model);
+                doc.edit_as("model", Change::pose(), |p| p.model = *model);
                 None
             }
             Command::Refine => Some(refine(doc, data)),
@@ -79,7 +80,7 @@ fn refine(doc: &mut Document, data: Option<&FrameData>) -> String {
     })
     .map_or(0.0, |r| r.combined);
     let frame = data.map_or(pose.frame, |d| d.frame);
-    doc.edit("refine", |p| {
+    doc.edit_as("refine", Change::pose(), |p| {
         p.initial_pose = Some(InitialPose {
             frame,
             placement: result.placement,
@@ -396,7 +397,9 @@ impl PosePanel {
                     .into(),
             ),
             Ok(found) => {
-                doc.edit("auto pose", |p| p.initial_pose = Some(found.pose));
+                doc.edit_as("auto pose", Change::pose(), |p| {
+                    p.initial_pose = Some(found.pose);
+                });
                 let [l, r] = found.check.confidence;
                 let level = if l.min(r) < REACQUIRE_BELOW {
                     Level::Warning

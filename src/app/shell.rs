@@ -4,6 +4,7 @@
 
 use super::files::Purpose;
 use super::{Level, Panel, WorkbenchApp, demo, level_colour, pose, track};
+use crate::engine::change::Change;
 
 impl WorkbenchApp {
     pub(super) fn top_bar_ui(&mut self, ui: &mut egui::Ui) {
@@ -288,43 +289,25 @@ impl WorkbenchApp {
         let data = self.frame_data.as_ref();
         let textures = self.textures.as_ref();
         let frame = self.timeline.frame;
-        match self.panel {
-            Panel::Overview => {
-                let track = &self.track;
-                if let Some(panel) = super::overview::ui(ui, doc, data, textures, track) {
-                    self.panel = panel;
-                }
-            }
-            Panel::Calibrate => self.calibrate.ui(ui, doc).apply(doc),
-            Panel::Silhouettes => {
-                let images = data.map(|d| d.images.as_slice());
-                self.silhouettes
-                    .ui(ui, doc, textures, images, &status)
-                    .apply(doc);
-            }
-            Panel::Volume => {
-                let pose = doc
-                    .project
-                    .initial_pose
-                    .map(|p| (p.placement, p.params_deg));
-                self.volume.ui(ui, doc, data, pose, &status).apply(doc);
-            }
-            panel @ (Panel::Pose | Panel::Track) => {
-                let ctx = PanelContext {
-                    doc,
-                    data,
-                    textures,
-                    frame,
-                    status: &status,
-                };
-                let command = if panel == Panel::Pose {
-                    PanelCommand::Pose(self.pose.ui(ui, &ctx, &mut self.volume))
-                } else {
-                    PanelCommand::Track(self.track.ui(ui, &ctx, &mut self.volume))
-                };
-                self.apply(command);
-            }
-        }
+        let ctx = PanelContext {
+            doc,
+            data,
+            textures,
+            frame,
+            status: &status,
+        };
+        let command = match self.panel {
+            Panel::Overview => match super::overview::ui(ui, &ctx, &self.track) {
+                Some(panel) => PanelCommand::Open(panel),
+                None => return,
+            },
+            Panel::Calibrate => PanelCommand::Calibrate(self.calibrate.ui(ui, &ctx)),
+            Panel::Silhouettes => PanelCommand::Silhouettes(self.silhouettes.ui(ui, &ctx)),
+            Panel::Volume => PanelCommand::Volume(self.volume.ui(ui, &ctx)),
+            Panel::Pose => PanelCommand::Pose(self.pose.ui(ui, &ctx, &mut self.volume)),
+            Panel::Track => PanelCommand::Track(self.track.ui(ui, &ctx, &mut self.volume)),
+        };
+        self.apply(command);
     }
 
     /// Applies what a panel asked for: the one place a panel's command changes the project,
@@ -335,6 +318,10 @@ impl WorkbenchApp {
         };
         let data = self.frame_data.as_ref();
         match command {
+            PanelCommand::Open(panel) => self.panel = panel,
+            PanelCommand::Calibrate(command) => command.apply(doc),
+            PanelCommand::Silhouettes(command) => command.apply(doc),
+            PanelCommand::Volume(command) => command.apply(doc),
             PanelCommand::Pose(pose::Command::Auto) => {
                 let (level, text) = match self.pose.start_auto(doc, data, self.timeline.frame) {
                     Ok(text) => (Level::Info, text),
@@ -351,8 +338,10 @@ impl WorkbenchApp {
             }
             PanelCommand::Track(command) => match command {
                 track::Command::None => {}
-                track::Command::SetFilter(f) => doc.edit("filter", |p| p.filter = f),
-                track::Command::SetFit(f) => doc.edit("fit", |p| p.fit = f),
+                track::Command::SetFilter(f) => {
+                    doc.edit_as("filter", Change::pose(), |p| p.filter = f);
+                }
+                track::Command::SetFit(f) => doc.edit_as("fit", Change::pose(), |p| p.fit = f),
                 track::Command::GoTo(f) => {
                     self.timeline.frame = f.min(doc.project.frame_count.saturating_sub(1));
                 }
@@ -369,8 +358,13 @@ impl WorkbenchApp {
     }
 }
 
-/// A command of the Pose or Track panel, applied by [`WorkbenchApp::apply`].
+/// A command of a panel, applied by [`WorkbenchApp::apply`].
 enum PanelCommand {
+    /// Show another panel (the Overview's "Open ..." buttons).
+    Open(Panel),
+    Calibrate(super::calibrate::Command),
+    Silhouettes(super::silhouettes::Command),
+    Volume(super::volume::Command),
     Pose(pose::Command),
     Track(track::Command),
 }

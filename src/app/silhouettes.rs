@@ -3,6 +3,8 @@
 //! mask laid over it. Every change is a [`Command`] the App applies to the project; the frame
 //! worker then cuts the masks again and re-carves in the background.
 
+use super::shell::PanelContext;
+use crate::engine::change::Change;
 use image::RgbImage;
 
 use super::document::Document;
@@ -64,11 +66,15 @@ impl Command {
                 config,
                 field,
             } => {
-                doc.edit(&format!("silhouette {scope:?} {field}"), |p| {
+                let touched = match scope {
+                    Scope::Linked => Change::cut(0..doc.project.cameras.len()),
+                    Scope::Camera(c) => Change::cut([c]),
+                };
+                doc.edit_as(&format!("silhouette {scope:?} {field}"), touched, |p| {
                     set(p, scope, config);
                 });
             }
-            Command::ResetCamera(c) => doc.edit("silhouette reset", |p| {
+            Command::ResetCamera(c) => doc.edit_as("silhouette reset", Change::cut([c]), |p| {
                 if let Some(cam) = p.cameras.get_mut(c) {
                     cam.silhouette = SilhouetteOverrides::default();
                 }
@@ -115,14 +121,9 @@ pub struct SilhouettesPanel {
 }
 
 impl SilhouettesPanel {
-    pub fn ui(
-        &mut self,
-        ui: &mut egui::Ui,
-        doc: &Document,
-        textures: Option<&FrameTextures>,
-        images: Option<&[RgbImage]>,
-        status: &str,
-    ) -> Command {
+    pub fn ui(&mut self, ui: &mut egui::Ui, ctx: &PanelContext) -> Command {
+        let (doc, textures, status) = (ctx.doc, ctx.textures, ctx.status);
+        let images = ctx.data.map(|d| d.images.as_slice());
         let mut command = Command::None;
         egui::Panel::left("silhouettes_side")
             .default_size(SIDE_WIDTH)

@@ -3,6 +3,8 @@
 //! height, by skin, or by blame (the voxels each camera removed, as ghosts). The carve
 //! settings and the grid are edited here.
 
+use super::shell::PanelContext;
+use crate::engine::change::Change;
 use std::sync::Arc;
 
 use egui::Color32;
@@ -66,8 +68,8 @@ impl Command {
     pub fn apply(self, doc: &mut Document) {
         match self {
             Command::None => {}
-            Command::SetCarve(c) => doc.edit("carve", |p| p.carve = c),
-            Command::SetGrid(g) => doc.edit("grid", |p| p.grid = g),
+            Command::SetCarve(c) => doc.edit_as("carve", Change::volume(), |p| p.carve = c),
+            Command::SetGrid(g) => doc.edit_as("grid", Change::volume(), |p| p.grid = g),
         }
     }
 }
@@ -108,14 +110,12 @@ impl VolumePanel {
         &self.scene
     }
 
-    pub fn ui(
-        &mut self,
-        ui: &mut egui::Ui,
-        doc: &Document,
-        data: Option<&FrameData>,
-        pose: Option<(TorsoPlacement, [f64; PARAM_COUNT])>,
-        status: &str,
-    ) -> Command {
+    pub fn ui(&mut self, ui: &mut egui::Ui, ctx: &PanelContext) -> Command {
+        let (doc, data, status) = (ctx.doc, ctx.data, ctx.status);
+        let pose = doc
+            .project
+            .initial_pose
+            .map(|p| (p.placement, p.params_deg));
         let mut command = Command::None;
         egui::Panel::left("volume_side")
             .default_size(SIDE_WIDTH)

@@ -3,9 +3,11 @@
 //! frame is cut and carved again only when something the volume depends on changed, and a
 //! pose, model, fit or filter edit only re-scores the pose against the volume already carved.
 //!
-//! [`Change::between`] compares the two projects section by section (a few kilobytes; far
-//! under a millisecond), so every kind of edit (a panel's, undo, redo, a restored autosave)
-//! is described the same way.
+//! A panel's edit declares its change ([`Change::clicks`], [`Change::cut`], ...: the section
+//! and the camera it touched). Undo, redo and a restored autosave, which can touch anything,
+//! get theirs from [`Change::between`], which compares the two projects section by section (a
+//! few kilobytes; far under a millisecond); debug builds check every declared change against
+//! it.
 
 use super::project::{Project, ProjectCamera};
 
@@ -76,6 +78,60 @@ impl Change {
             volume,
             pose,
         }
+    }
+
+    /// The clicks of camera `camera` changed: solve it again (a moved matrix then moves the
+    /// volume, which the consumer sees from the matrices).
+    pub fn clicks(camera: usize) -> Self {
+        Self {
+            solve: vec![camera],
+            ..Self::default()
+        }
+    }
+
+    /// The solver changed: every one of `cameras` is solved again.
+    pub fn solver(cameras: usize) -> Self {
+        Self {
+            solve: (0..cameras).collect(),
+            ..Self::default()
+        }
+    }
+
+    /// The silhouette cut of `cameras` changed (and with it the volume).
+    pub fn cut(cameras: impl IntoIterator<Item = usize>) -> Self {
+        Self {
+            silhouettes: cameras.into_iter().collect(),
+            volume: true,
+            ..Self::default()
+        }
+    }
+
+    /// The grid or the carve settings changed: carve again with the same silhouettes.
+    pub fn volume() -> Self {
+        Self {
+            volume: true,
+            ..Self::default()
+        }
+    }
+
+    /// Only the pose, model, fit or filter changed: score again against the same volume.
+    pub fn pose() -> Self {
+        Self {
+            pose: true,
+            ..Self::default()
+        }
+    }
+
+    /// Everything `other` asks redone is also asked by `self` (a panel's declared change
+    /// against the one the two projects show).
+    pub fn covers(&self, other: &Change) -> bool {
+        other.solve.iter().all(|i| self.solve.contains(i))
+            && other
+                .silhouettes
+                .iter()
+                .all(|i| self.silhouettes.contains(i))
+            && (self.volume || !other.volume)
+            && (self.pose || !other.pose)
     }
 
     /// Nothing any consumer depends on changed (e.g. only the project's name).
@@ -150,5 +206,26 @@ mod tests {
         let mut renamed = old.clone();
         renamed.name = "other".into();
         assert!(Change::between(&old, &renamed).is_empty());
+    }
+
+    #[test]
+    fn a_declared_change_covers_what_the_projects_show_and_a_narrower_one_does_not() {
+        let old = project();
+        let mut clicked = old.clone();
+        clicked.cameras[1].correspondences.push(Correspondence {
+            point: "corner_000".into(),
+            pixel_px: [1.0, 2.0],
+        });
+        let shown = Change::between(&old, &clicked);
+        assert!(Change::clicks(1).covers(&shown));
+        assert!(!Change::clicks(0).covers(&shown));
+        assert!(!Change::pose().covers(&shown));
+
+        let mut cut = old.clone();
+        cut.cameras[0].silhouette.threshold = Some(Threshold::Levels(12.0));
+        let shown = Change::between(&old, &cut);
+        assert!(Change::cut([0]).covers(&shown));
+        assert!(!Change::cut([1]).covers(&shown));
+        assert!(!Change::volume().covers(&shown));
     }
 }

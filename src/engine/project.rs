@@ -170,6 +170,16 @@ fn is_default<T: Default + PartialEq>(v: &T) -> bool {
 }
 
 impl ProjectCamera {
+    /// Takes the matrix and lens of a solve of this camera. Returns whether they moved.
+    pub fn store_solve(&mut self, report: &CalibReport) -> bool {
+        let matrix = Some(matrix_to_rows(report.camera.image_from_world()));
+        let distortion = report.camera.distortion();
+        let moved = self.image_from_world != matrix || self.distortion != distortion;
+        self.image_from_world = matrix;
+        self.distortion = distortion;
+        moved
+    }
+
     /// The calibrated camera, or an error saying it needs calibrating.
     pub fn camera(&self) -> Result<Camera, ProjectError> {
         let Some(rows) = &self.image_from_world else {
@@ -481,8 +491,7 @@ impl Project {
             config,
         );
         if let Ok(r) = &report {
-            cam.image_from_world = Some(matrix_to_rows(r.camera.image_from_world()));
-            cam.distortion = r.camera.distortion();
+            cam.store_solve(r);
         }
         report
     }

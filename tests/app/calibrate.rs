@@ -175,3 +175,49 @@ fn save_writes_the_edited_clicks_and_keeps_a_backup() {
         harness.state().status.text
     );
 }
+
+/// A refined solve with distortion and leave-one-out residuals (~60 ms a camera) runs off
+/// the UI thread: the edit returns before it lands, a result made stale by a later click is
+/// dropped, and what lands is the solve of the clicks as they are.
+#[test]
+fn a_slow_solve_runs_off_the_ui_thread_and_lands_for_the_last_clicks() {
+    use voxarm::app::Document;
+    use voxarm::engine::calib::Method;
+    let path = project_copy("slow_solve");
+    let mut doc = Document::load(&path).expect("the studio project opens");
+    let mut config = doc.project.calibration;
+    config.method = Method::Refined;
+    config.distortion = true;
+    config.leave_one_out = true;
+    doc.edit("solver", |p| p.calibration = config);
+    doc.finish_solves();
+    let moved_px = |doc: &mut Document, dx: f64| {
+        doc.edit("click", |p| {
+            p.cameras[1].correspondences[0].pixel_px[0] += dx;
+        });
+    };
+    let generation = doc.frame_generation;
+    moved_px(&mut doc, 0.7);
+    assert!(
+        doc.is_solving(1),
+        "a refined solve lands within the edit's wait: it should take far longer"
+    );
+    moved_px(&mut doc, -1.9);
+    doc.finish_solves();
+    assert!(!doc.is_solving(1));
+    assert!(
+        doc.frame_generation > generation,
+        "the new matrix moves the volume"
+    );
+
+    let mut expected = doc.project.clone();
+    let report = expected
+        .solve_camera(1, &doc.target, &config)
+        .expect("the moved clicks still solve");
+    assert_eq!(
+        doc.project.cameras[1].image_from_world, expected.cameras[1].image_from_world,
+        "the matrix is the solve of the last clicks"
+    );
+    let shown = doc.calibration[1].as_ref().expect("camera 1 solved");
+    assert_eq!(shown.rms_px, report.rms_px);
+}
