@@ -1,7 +1,7 @@
 //! `voxarm bench PROJECT`: times each stage over many frames after a warm-up, prints medians.
 //!
-//! Frames are decoded first (decoding is its own figure), then silhouettes, carving (with the
-//! person's part of the hull), the fit and the filter are timed per frame on the decoded
+//! Frames are decoded first (decoding is its own figure), then silhouettes, carving, the
+//! person's part of the hull, the fit and the filter are timed per frame on the decoded
 //! images; `frame_ms` is their sum. The fit and filter are the tracker's own
 //! ([`crate::engine::track::Tracker`], Kalman on), over the sequence from the initial frame
 //! (the rest pose when the project has none), restarted at each pass.
@@ -22,6 +22,8 @@ use crate::engine::project::Project;
 use crate::engine::score::HullIndex;
 use crate::engine::silhouette::Threshold;
 use crate::engine::track::{FrameInput, Tracker, frame, median};
+
+mod carve;
 
 /// Frames run untimed first (caches, thread pool, page faults).
 const WARM_UP_FRAMES: usize = 3;
@@ -44,6 +46,14 @@ pub struct Args {
     /// medians of `--frames` edits each.
     #[arg(long)]
     pub edits: bool,
+    /// Time the silhouettes and the carve alone (what `../shared/peers` times), on the
+    /// project's grid or the same box at `--voxel-cm`.
+    #[arg(long)]
+    pub carve: bool,
+    /// With `--carve`: the voxel size to carve the project's grid box at (0.5 for the paper's
+    /// box at 300 x 300 x 200).
+    #[arg(long, requires = "carve")]
+    pub voxel_cm: Option<f64>,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -229,6 +239,9 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     if args.edits {
         return run_edits(args);
     }
+    if args.carve {
+        return carve::run(args);
+    }
     let mut project = Project::load(&args.project)?;
     // Without an initial pose the tracker starts from the rest pose, so the fit still runs.
     if project.initial_pose.is_none() {
@@ -257,6 +270,7 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         decode.push(ms_since(t));
     }
     let (mut silhouette, mut carve, mut voxels) = (Vec::new(), Vec::new(), Vec::new());
+    let mut person = Vec::new();
     let (mut fit_ms, mut filter_ms, mut frame_ms) = (Vec::new(), Vec::new(), Vec::new());
     // Fit and filter exactly as `voxarm track --kalman on` does (the same tracker).
     let filter = project.filter.clone();
@@ -270,9 +284,11 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         let s = ms_since(t);
         let t = Instant::now();
         let hull = pipeline.carve(&masks)?;
+        let c = ms_since(t);
+        let t = Instant::now();
         let seed = DVec3::from_array(tracker.position_cm());
         let hull = frame::person_hull(project, hull, Some(seed));
-        let c = ms_since(t);
+        let p = ms_since(t);
         let filters = tracker.times_ms().1.len();
         let t = Instant::now();
         let input = FrameInput {
@@ -289,15 +305,17 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         if k >= WARM_UP_FRAMES {
             silhouette.push(s);
             carve.push(c);
+            person.push(p);
             fit_ms.push(f);
             filter_ms.push(k_ms);
-            frame_ms.push(s + c + step);
+            frame_ms.push(s + c + p + step);
             voxels.push(hull.count() as f64);
         }
     }
     let decode_ms = median(&mut decode[WARM_UP_FRAMES..]);
     let silhouette_ms = median(&mut silhouette);
     let carve_ms = median(&mut carve);
+    let person_ms = median(&mut person);
     let voxels = median(&mut voxels);
     let fit_ms = median(&mut fit_ms);
     let filter_ms = median(&mut filter_ms);
@@ -307,7 +325,7 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     let threads = rayon::current_num_threads();
     let text = format!(
         "{n} frames, {cameras} cameras, grid {:?} @ {} cm, {threads} threads (tables built in {setup_ms:.0} ms)\n\
-         median per frame: decode {decode_ms:.2} ms, silhouettes {silhouette_ms:.2} ms, carve {carve_ms:.2} ms ({voxels:.0} voxels), fit {fit_ms:.2} ms, filter {filter_ms:.3} ms; frame (without decode) {frame_ms:.2} ms\n",
+         median per frame: decode {decode_ms:.2} ms, silhouettes {silhouette_ms:.2} ms, carve {carve_ms:.2} ms, the person's part of the hull {person_ms:.2} ms ({voxels:.0} voxels), fit {fit_ms:.2} ms, filter {filter_ms:.3} ms; frame (without decode) {frame_ms:.2} ms\n",
         grid.dims, grid.voxel_cm
     );
     Ok(Outcome {
@@ -316,6 +334,7 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
             "decode_ms": decode_ms,
             "silhouette_ms": silhouette_ms,
             "carve_ms": carve_ms,
+            "person_ms": person_ms,
             "fit_ms": fit_ms,
             "filter_ms": filter_ms,
             "frame_ms": frame_ms,

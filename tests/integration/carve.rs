@@ -51,6 +51,53 @@ pub fn reference(
     out
 }
 
+/// The plain definition of the skin label and of blame, for the voxels `kept`: per voxel,
+/// the cameras whose image holds its centre and whether each sees skin there or rejects it.
+fn reference_skin_and_blame(
+    grid: &Grid,
+    cameras: &[Camera],
+    masks: &[Mask],
+    skins: &[Mask],
+    config: &CarveConfig,
+) -> (Vec<u32>, Vec<Vec<u32>>) {
+    let kept: std::collections::HashSet<u32> = reference(grid, cameras, masks, config)
+        .into_iter()
+        .collect();
+    let mut skin = Vec::new();
+    let mut blame = vec![Vec::new(); cameras.len()];
+    for v in 0..grid.len() {
+        let centre = grid.center_of_index(v);
+        let (mut skin_views, mut views, mut rejecting) = (0, 0, Vec::new());
+        for (c, cam) in cameras.iter().enumerate() {
+            let (px, depth) = cam.project_with_depth(centre);
+            let (x, y) = (px.x.floor(), px.y.floor());
+            let inside = depth > 0.0
+                && x >= 0.0
+                && y >= 0.0
+                && x < f64::from(cam.image_size_px[0])
+                && y < f64::from(cam.image_size_px[1]);
+            views += usize::from(inside);
+            if inside {
+                skin_views += usize::from(skins[c].get(x as usize, y as usize));
+                if !masks[c].get(x as usize, y as usize) {
+                    rejecting.push(c);
+                }
+            } else if config.outside == OutsidePolicy::Reject {
+                rejecting.push(c);
+            }
+        }
+        if kept.contains(&(v as u32)) && skin_views >= config.min_skin_views {
+            skin.push(v as u32);
+        }
+        if rejecting.len() == config.max_rejections + 1 && views >= config.min_views {
+            for c in rejecting {
+                blame[c].push(v as u32);
+            }
+        }
+    }
+    (skin, blame)
+}
+
 pub fn random_mask(rng: &mut ChaCha8Rng, w: usize, h: usize) -> Mask {
     let discs: Vec<(f64, f64, f64)> = (0..rng.random_range(1..6))
         .map(|_| {
@@ -129,8 +176,32 @@ fn fast_carve_equals_the_reference_voxel_for_voxel() {
             min_views: trial % 4 % (n + 1),
             ..CarveConfig::default()
         };
+        // Skin inside the silhouettes (as the silhouette cut makes it), sometimes the whole
+        // silhouette, so the whole-block shortcuts of both labels are taken.
+        let skins: Vec<Mask> = masks
+            .iter()
+            .map(|m| {
+                let extra = random_mask(&mut rng, w as usize, h as usize);
+                let all = rng.random_bool(0.3);
+                Mask::from_fn(w as usize, h as usize, |x, y| {
+                    m.get(x, y) && (all || extra.get(x, y))
+                })
+            })
+            .collect();
+        let config = CarveConfig {
+            min_skin_views: trial % 3 + 1,
+            ..config
+        };
         let carver = Carver::new(grid, cameras.clone()).unwrap();
-        let hull = carver.carve(&masks_of(&masks), &config).unwrap();
+        let views: Vec<CameraMasks<'_>> = masks
+            .iter()
+            .zip(&skins)
+            .map(|(m, s)| CameraMasks {
+                carve: m,
+                skin: Some(s),
+            })
+            .collect();
+        let hull = carver.carve(&views, &config).unwrap();
         let mut fast = hull.occupied.clone();
         fast.sort_unstable();
         let slow = reference(&grid, &cameras, &masks, &config);
@@ -141,6 +212,28 @@ fn fast_carve_equals_the_reference_voxel_for_voxel() {
             fast.len(),
             slow.len()
         );
+        let (skin, blame) = reference_skin_and_blame(&grid, &cameras, &masks, &skins, &config);
+        let labelled = hull.skin.as_ref().expect("skin masks given: skin labelled");
+        let fast_skin: Vec<u32> = (0..grid.len() as u32)
+            .filter(|&v| labelled.contains(v as usize))
+            .collect();
+        assert!(
+            fast_skin == skin,
+            "trial {trial}: skin labels differ ({} fast, {} reference)",
+            fast_skin.len(),
+            skin.len()
+        );
+        let fast_blame = carver.blame(&views, &config).unwrap();
+        for (c, b) in fast_blame.iter().enumerate() {
+            let mut got = b.voxels.clone();
+            got.sort_unstable();
+            assert!(
+                got == blame[c],
+                "trial {trial}: camera {c}'s blame differs ({} fast, {} reference)",
+                got.len(),
+                blame[c].len()
+            );
+        }
     }
 }
 

@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::{CameraMasks, CarveConfig, CarveError, Carver, all_present, present};
+use super::{CameraMasks, CarveConfig, CarveError, Carver, Scratch, all_present};
 
 /// Per camera: how many voxels it removed that the others kept, and which.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize)]
@@ -35,23 +35,27 @@ impl Carver {
         self.check_masks(masks)?;
         let k = config.max_rejections;
         let n = self.cameras.len();
+        // A voxel is blamed on its rejecting cameras when it has exactly k + 1 rejections
+        // (one fewer and it is kept) and enough views.
         let per_block: Vec<Vec<(usize, u32)>> = (0..self.tables.block_count())
             .into_par_iter()
-            .filter(|&b| {
-                self.block_views(b, masks) >= config.min_views
-                    && self.block_rejections(b, masks, config.outside) <= k + 1
-            })
-            .map(|b| {
+            .map_init(Scratch::default, |scratch, b| {
+                let votes = self.block_votes(b, masks, config.outside, k + 1, scratch);
                 let mut out = Vec::new();
+                if votes.rejections > k + 1 || votes.views + scratch.each.len() < config.min_views {
+                    return out;
+                }
                 for offset in self.tables.block_range(b) {
-                    if self.voxel_rejections(offset, masks, config.outside, k + 2) != k + 1
-                        || self.voxel_views(offset, masks) < config.min_views
-                    {
+                    let (r, v) =
+                        self.voxel_votes(offset, masks, &scratch.each, &votes, config.outside);
+                    if r != k + 1 || v < config.min_views {
                         continue;
                     }
-                    for (c, m) in present(masks) {
-                        if self.rejects(c, m, offset, config.outside) {
-                            out.push((c, self.tables.linear(offset)));
+                    let linear = self.tables.linear(offset);
+                    out.extend(scratch.rejecting.iter().map(|&c| (c, linear)));
+                    for &c in &scratch.each {
+                        if self.vote(c, masks, offset, config.outside).0 {
+                            out.push((c, linear));
                         }
                     }
                 }

@@ -1,5 +1,5 @@
 //! The carver's precomputed tables: voxels stored block by block, each voxel centre's pixel in
-//! every camera, and each block's projected pixel rectangle.
+//! every camera, and the rectangle those pixels span per block.
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -10,33 +10,31 @@ use crate::engine::voxel::Grid;
 
 /// Edge of a block, in voxels: 512 voxels, a few KiB of table per camera.
 pub const BLOCK: usize = 8;
+/// Edge of a sub-block: a block holds 2 x 2 x 2 of them, each stored contiguously.
+pub const SUB: usize = BLOCK / 2;
+/// Sub-blocks of a block.
+pub const SUBS: usize = 8;
 
-/// Extra pixels around a block's projected rectangle: covers rounding, and the slight
-/// non-convexity of a lens-distorted projection over a block of a few cm.
-const RECT_MARGIN_PX: f64 = 1.0;
-const RECT_MARGIN_DISTORTED_PX: f64 = 3.0;
-
-/// Where a block's voxel centres land in one camera.
+/// Where a block's voxel centres land in one camera: the exact bounds of their pixels, taken
+/// from the table itself, so a decision for the whole block is the one its voxels would give.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BlockRect {
-    /// All inside this pixel rectangle (inclusive), which lies inside the image.
+    /// All inside the image, within this pixel rectangle (inclusive).
     Inside {
         x0: usize,
         y0: usize,
         x1: usize,
         y1: usize,
     },
-    /// Partly outside the image; the part inside lies in this rectangle.
+    /// Some outside the image (or behind the camera); those inside lie in this rectangle.
     Partial {
         x0: usize,
         y0: usize,
         x1: usize,
         y1: usize,
     },
-    /// All outside the image, in front of the camera.
+    /// All outside the image or behind the camera.
     Outside,
-    /// Some corner behind the camera: no shortcut.
-    Unknown,
 }
 
 pub struct Tables {
@@ -50,6 +48,44 @@ pub struct Tables {
     pixels: Vec<Vec<u32>>,
     /// Per camera, per block.
     rects: Vec<Vec<BlockRect>>,
+    /// Per block: the start of each sub-block relative to the block's start (one more entry
+    /// at the end; a sub-block cut off by the grid's edge may be empty).
+    sub_starts: Vec<[u16; SUBS + 1]>,
+    /// Per camera, per block and sub-block: where its voxels' pixels lie, when all are inside
+    /// the image.
+    sub_rects: Vec<Vec<SubRect>>,
+}
+
+/// A sub-block's pixel rectangle (inclusive) when every voxel of it is inside the image, in
+/// 16 bits (`x0 == u16::MAX`: some voxel is outside, or the image is wider than 16 bits).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SubRect {
+    pub x0: u16,
+    pub y0: u16,
+    pub x1: u16,
+    pub y1: u16,
+}
+
+impl SubRect {
+    const NONE: Self = Self {
+        x0: u16::MAX,
+        y0: 0,
+        x1: 0,
+        y1: 0,
+    };
+
+    /// The rectangle as `(x0, y0, x1, y1)`, `None` when some voxel is outside the image.
+    #[inline]
+    pub fn inside(self) -> Option<(usize, usize, usize, usize)> {
+        (self.x0 != u16::MAX).then(|| {
+            (
+                usize::from(self.x0),
+                usize::from(self.y0),
+                usize::from(self.x1),
+                usize::from(self.y1),
+            )
+        })
+    }
 }
 
 struct BlockSpan {
@@ -87,39 +123,25 @@ fn pixel_index(camera: &Camera, p: DVec3) -> u32 {
     }
 }
 
-fn block_rect(camera: &Camera, grid: &Grid, span: &BlockSpan) -> BlockRect {
-    let lo = grid.center_cm(span.lo[0], span.lo[1], span.lo[2]);
-    let hi = grid.center_cm(span.hi[0] - 1, span.hi[1] - 1, span.hi[2] - 1);
-    let mut min = glam::DVec2::splat(f64::INFINITY);
-    let mut max = glam::DVec2::splat(f64::NEG_INFINITY);
-    for corner in 0..8 {
-        let p = DVec3::new(
-            if corner & 1 == 0 { lo.x } else { hi.x },
-            if corner & 2 == 0 { lo.y } else { hi.y },
-            if corner & 4 == 0 { lo.z } else { hi.z },
-        );
-        let (px, depth) = camera.project_with_depth(p);
-        if !(depth > 0.0) || !px.is_finite() {
-            return BlockRect::Unknown;
+/// The exact [`BlockRect`] of the pixels of one block's voxels in an image `width` px wide.
+fn block_rect(pixels: &[u32], width: u32) -> BlockRect {
+    let (mut x0, mut y0, mut x1, mut y1) = (u32::MAX, u32::MAX, 0, 0);
+    let mut outside = 0;
+    for &px in pixels {
+        if px == OUTSIDE {
+            outside += 1;
+            continue;
         }
-        min = min.min(px);
-        max = max.max(px);
+        let (x, y) = (px % width, px / width);
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
     }
-    let margin = if camera.distortion().is_zero() {
-        RECT_MARGIN_PX
-    } else {
-        RECT_MARGIN_DISTORTED_PX
-    };
-    let (min, max) = (min - margin, max + margin);
-    let [w, h] = camera.image_size_px.map(f64::from);
-    if max.x < 0.0 || max.y < 0.0 || min.x >= w || min.y >= h {
-        return BlockRect::Outside;
-    }
-    let x0 = min.x.max(0.0).floor() as usize;
-    let y0 = min.y.max(0.0).floor() as usize;
-    let x1 = max.x.min(w - 1.0).floor() as usize;
-    let y1 = max.y.min(h - 1.0).floor() as usize;
-    if min.x >= 0.0 && min.y >= 0.0 && max.x < w && max.y < h {
+    let [x0, y0, x1, y1] = [x0, y0, x1, y1].map(|v| v as usize);
+    if outside == pixels.len() {
+        BlockRect::Outside
+    } else if outside == 0 {
         BlockRect::Inside { x0, y0, x1, y1 }
     } else {
         BlockRect::Partial { x0, y0, x1, y1 }
@@ -130,24 +152,36 @@ impl Tables {
     pub fn build(grid: &Grid, cameras: &[Camera]) -> Self {
         let spans = blocks(grid);
         let mut starts = Vec::with_capacity(spans.len() + 1);
+        let mut sub_starts = Vec::with_capacity(spans.len());
         let mut linear = Vec::with_capacity(grid.len());
         for s in &spans {
-            starts.push(linear.len());
-            for k in s.lo[2]..s.hi[2] {
-                for j in s.lo[1]..s.hi[1] {
-                    for i in s.lo[0]..s.hi[0] {
-                        // Grids are capped at MAX_VOXELS (< 2^32).
-                        linear.push(grid.index(i, j, k) as u32);
+            let start = linear.len();
+            starts.push(start);
+            let mut subs = [0u16; SUBS + 1];
+            // Sub-block by sub-block (x fastest), each in raster order.
+            for (sub, first) in subs.iter_mut().take(SUBS).enumerate() {
+                // At most 512 voxels a block: fits u16.
+                *first = (linear.len() - start) as u16;
+                let lo = [0, 1, 2].map(|a| (s.lo[a] + SUB * ((sub >> a) & 1)).min(s.hi[a]));
+                let hi = [0, 1, 2].map(|a| (lo[a] + SUB).min(s.hi[a]));
+                for k in lo[2]..hi[2] {
+                    for j in lo[1]..hi[1] {
+                        for i in lo[0]..hi[0] {
+                            // Grids are capped at MAX_VOXELS (< 2^32).
+                            linear.push(grid.index(i, j, k) as u32);
+                        }
                     }
                 }
             }
+            subs[SUBS] = (linear.len() - start) as u16;
+            sub_starts.push(subs);
         }
         starts.push(linear.len());
         let mut offset_of = vec![0u32; grid.len()];
         for (o, &v) in linear.iter().enumerate() {
             offset_of[v as usize] = o as u32;
         }
-        let pixels = cameras
+        let pixels: Vec<Vec<u32>> = cameras
             .iter()
             .map(|cam| {
                 linear
@@ -158,7 +192,40 @@ impl Tables {
             .collect();
         let rects = cameras
             .iter()
-            .map(|cam| spans.par_iter().map(|s| block_rect(cam, grid, s)).collect())
+            .zip(&pixels)
+            .map(|(cam, px)| {
+                (0..spans.len())
+                    .into_par_iter()
+                    .map(|b| block_rect(&px[starts[b]..starts[b + 1]], cam.image_size_px[0]))
+                    .collect()
+            })
+            .collect();
+        let sub_rects = cameras
+            .iter()
+            .zip(&pixels)
+            .map(|(cam, px)| {
+                let narrow = cam.image_size_px.iter().all(|&d| d < u32::from(u16::MAX));
+                (0..spans.len())
+                    .into_par_iter()
+                    .flat_map_iter(|b| {
+                        let subs = sub_starts[b];
+                        let block = &px[starts[b]..starts[b + 1]];
+                        (0..SUBS).map(move |s| {
+                            let range = usize::from(subs[s])..usize::from(subs[s + 1]);
+                            match block_rect(&block[range], cam.image_size_px[0]) {
+                                // Width and height below u16::MAX: the casts are exact.
+                                BlockRect::Inside { x0, y0, x1, y1 } if narrow => SubRect {
+                                    x0: x0 as u16,
+                                    y0: y0 as u16,
+                                    x1: x1 as u16,
+                                    y1: y1 as u16,
+                                },
+                                _ => SubRect::NONE,
+                            }
+                        })
+                    })
+                    .collect()
+            })
             .collect();
         Self {
             starts,
@@ -166,6 +233,8 @@ impl Tables {
             offset_of,
             pixels,
             rects,
+            sub_starts,
+            sub_rects,
         }
     }
 
@@ -181,8 +250,26 @@ impl Tables {
         self.rects[camera][block]
     }
 
+    /// Sub-block `sub` of `block`: its offsets.
+    #[inline]
+    pub fn sub_range(&self, block: usize, sub: usize) -> std::ops::Range<usize> {
+        let start = self.starts[block];
+        let subs = &self.sub_starts[block];
+        start + usize::from(subs[sub])..start + usize::from(subs[sub + 1])
+    }
+
+    #[inline]
+    pub fn sub_rect(&self, camera: usize, block: usize, sub: usize) -> SubRect {
+        self.sub_rects[camera][block * SUBS + sub]
+    }
+
     pub fn linear(&self, offset: usize) -> u32 {
         self.linear[offset]
+    }
+
+    /// Camera `camera`'s pixel of every voxel, by block-major offset.
+    pub fn pixels(&self, camera: usize) -> &[u32] {
+        &self.pixels[camera]
     }
 
     pub fn pixel_of_offset(&self, camera: usize, offset: usize) -> u32 {

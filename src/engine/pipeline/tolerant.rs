@@ -95,7 +95,7 @@ pub fn is_black(image: &RgbImage) -> bool {
 /// The fault of a silhouette that says nothing: empty, or foreground everywhere (the
 /// threshold [`check_informative`] refuses).
 pub fn silhouette_fault(mask: &Mask) -> Option<FaultKind> {
-    if mask.count() == 0 {
+    if mask.is_empty() {
         Some(FaultKind::EmptySilhouette)
     } else if check_informative("", mask).is_err() {
         Some(FaultKind::FullSilhouette)

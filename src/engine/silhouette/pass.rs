@@ -255,17 +255,21 @@ impl DiffTest {
         let mut any = 0;
         match self.metric {
             DistanceMetric::Euclidean | DistanceMetric::ShadowAware => {
-                // Squares of |d| <= 255 fit u16; the sum of three needs u32.
-                let mut sq = [0u16; 3 * BLOCK_PX];
+                // Squares of |d| <= 255 fit u16; the sum of three needs u32. Summed over
+                // every run of three bytes (contiguous, so it vectorises), of which each
+                // pixel's is the one at its first byte.
+                let mut sq = [0u32; 3 * BLOCK_PX + 2];
                 for ((s, &a), &b) in sq.iter_mut().zip(p).zip(q) {
                     let d = u16::from(a.abs_diff(b));
-                    *s = d * d;
+                    *s = u32::from(d * d);
+                }
+                let mut sums = [0u32; 3 * BLOCK_PX];
+                for (i, v) in sums.iter_mut().enumerate() {
+                    *v = sq[i] + sq[i + 1] + sq[i + 2];
                 }
                 let limit = self.limit as u32;
                 for (k, o) in out.iter_mut().enumerate() {
-                    let sum =
-                        u32::from(sq[3 * k]) + u32::from(sq[3 * k + 1]) + u32::from(sq[3 * k + 2]);
-                    *o = u8::from(sum > limit);
+                    *o = u8::from(sums[3 * k] > limit);
                     any |= *o;
                 }
                 if self.metric == DistanceMetric::ShadowAware && any != 0 {
@@ -281,13 +285,22 @@ impl DiffTest {
                 }
             }
             DistanceMetric::MaxChannel => {
-                let mut d = [0u8; 3 * BLOCK_PX];
-                for ((v, &a), &b) in d.iter_mut().zip(p).zip(q) {
-                    *v = a.abs_diff(b);
+                // `limit` is at least 0; from 255 on nothing is foreground, as `m > 255` for
+                // a u8: the compare stays in 8-bit lanes. The max of three channels is above
+                // it when any channel is: each byte compared, then the OR over every run of
+                // three bytes (contiguous, so both vectorise), of which each pixel's is the
+                // one at its first byte.
+                let limit = self.limit.clamp(0, 255) as u8;
+                let mut over = [0u8; 3 * BLOCK_PX + 2];
+                for ((v, &a), &b) in over.iter_mut().zip(p).zip(q) {
+                    *v = u8::from(a.abs_diff(b) > limit);
+                }
+                let mut runs = [0u8; 3 * BLOCK_PX];
+                for (i, v) in runs.iter_mut().enumerate() {
+                    *v = over[i] | over[i + 1] | over[i + 2];
                 }
                 for (k, o) in out.iter_mut().enumerate() {
-                    let m = d[3 * k].max(d[3 * k + 1]).max(d[3 * k + 2]);
-                    *o = u8::from(i32::from(m) > self.limit);
+                    *o = runs[3 * k];
                     any |= *o;
                 }
             }
@@ -406,6 +419,49 @@ pub(super) fn both(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The block code (32 pixels at a time, the channels run together) gives what the
+    /// per-pixel definition gives, for every metric and at thresholds on and around the
+    /// 8-bit edges, on an image whose width leaves pixels outside whole blocks.
+    #[test]
+    fn the_block_difference_equals_the_per_pixel_test() {
+        let (w, h) = (137, 11);
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut noise = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let background: Vec<u8> = (0..w * h * 3).map(|_| (noise() % 256) as u8).collect();
+        // Near the background (noise), far from it (a person), and saturated channels.
+        let image: Vec<u8> = background
+            .iter()
+            .map(|&b| match noise() % 4 {
+                0 => b.saturating_add((noise() % 9) as u8),
+                1 => (noise() % 256) as u8,
+                2 => 255,
+                _ => b.saturating_sub((noise() % 60) as u8),
+            })
+            .collect();
+        for metric in [
+            DistanceMetric::MaxChannel,
+            DistanceMetric::Euclidean,
+            DistanceMetric::ShadowAware,
+        ] {
+            for t in [
+                0.0, 0.5, 1.0, 8.0, 40.0, 254.0, 254.5, 255.0, 256.0, 441.0, 442.0, 1e9,
+            ] {
+                let test = DiffTest::new(metric, t);
+                let fg = difference(&image, &background, w, h, test);
+                for (i, &f) in fg.iter().enumerate() {
+                    let px = 3 * i..3 * i + 3;
+                    let expected = test.pixel(&image[px.clone()], &background[px]);
+                    assert_eq!(f, expected, "{metric:?} at {t}: pixel {i}");
+                }
+            }
+        }
+    }
 
     /// The integer key agrees with the floating-point BT.601 definition except within one
     /// level of a bound (the coefficient rounding moves a colour by < 1 level).
