@@ -263,13 +263,13 @@ impl DiffTest {
                     let d = u16::from(a.abs_diff(b));
                     *s = u32::from(d * d);
                 }
-                let mut sums = [0u32; 3 * BLOCK_PX];
-                for (i, v) in sums.iter_mut().enumerate() {
-                    *v = sq[i] + sq[i + 1] + sq[i + 2];
-                }
                 let limit = self.limit as u32;
+                let mut over = [0u8; 3 * BLOCK_PX];
+                for (i, v) in over.iter_mut().enumerate() {
+                    *v = u8::from(sq[i] + sq[i + 1] + sq[i + 2] > limit);
+                }
                 for (k, o) in out.iter_mut().enumerate() {
-                    *o = u8::from(sums[3 * k] > limit);
+                    *o = over[3 * k];
                     any |= *o;
                 }
                 if self.metric == DistanceMetric::ShadowAware && any != 0 {
