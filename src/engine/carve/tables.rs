@@ -46,14 +46,57 @@ pub struct Tables {
     offset_of: Vec<u32>,
     /// Per camera, per offset: the pixel index or OUTSIDE.
     pixels: Vec<Vec<u32>>,
-    /// Per camera, per block.
-    rects: Vec<Vec<BlockRect>>,
+    /// Per camera, per block (packed: 20 bytes, half an enum of `usize`s, as the carve reads
+    /// every block's of every camera).
+    rects: Vec<Vec<PackedRect>>,
     /// Per block: the start of each sub-block relative to the block's start (one more entry
     /// at the end; a sub-block cut off by the grid's edge may be empty).
     sub_starts: Vec<[u16; SUBS + 1]>,
     /// Per camera, per block and sub-block: where its voxels' pixels lie, when all are inside
     /// the image.
     sub_rects: Vec<Vec<SubRect>>,
+}
+
+/// A [`BlockRect`] in 20 bytes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct PackedRect {
+    kind: u8,
+    x0: u32,
+    y0: u32,
+    x1: u32,
+    y1: u32,
+}
+
+impl PackedRect {
+    const INSIDE: u8 = 0;
+    const PARTIAL: u8 = 1;
+    const OUTSIDE: u8 = 2;
+
+    fn pack(rect: BlockRect) -> Self {
+        // Pixel coordinates are below the image's u32 size.
+        let at = |kind, x0: usize, y0: usize, x1: usize, y1: usize| Self {
+            kind,
+            x0: x0 as u32,
+            y0: y0 as u32,
+            x1: x1 as u32,
+            y1: y1 as u32,
+        };
+        match rect {
+            BlockRect::Inside { x0, y0, x1, y1 } => at(Self::INSIDE, x0, y0, x1, y1),
+            BlockRect::Partial { x0, y0, x1, y1 } => at(Self::PARTIAL, x0, y0, x1, y1),
+            BlockRect::Outside => at(Self::OUTSIDE, 0, 0, 0, 0),
+        }
+    }
+
+    #[inline]
+    fn unpack(self) -> BlockRect {
+        let [x0, y0, x1, y1] = [self.x0, self.y0, self.x1, self.y1].map(|v| v as usize);
+        match self.kind {
+            Self::INSIDE => BlockRect::Inside { x0, y0, x1, y1 },
+            Self::PARTIAL => BlockRect::Partial { x0, y0, x1, y1 },
+            _ => BlockRect::Outside,
+        }
+    }
 }
 
 /// A sub-block's pixel rectangle (inclusive) when every voxel of it is inside the image, in
@@ -196,7 +239,12 @@ impl Tables {
             .map(|(cam, px)| {
                 (0..spans.len())
                     .into_par_iter()
-                    .map(|b| block_rect(&px[starts[b]..starts[b + 1]], cam.image_size_px[0]))
+                    .map(|b| {
+                        PackedRect::pack(block_rect(
+                            &px[starts[b]..starts[b + 1]],
+                            cam.image_size_px[0],
+                        ))
+                    })
                     .collect()
             })
             .collect();
@@ -246,8 +294,9 @@ impl Tables {
         self.starts[block]..self.starts[block + 1]
     }
 
+    #[inline]
     pub fn rect(&self, camera: usize, block: usize) -> BlockRect {
-        self.rects[camera][block]
+        self.rects[camera][block].unpack()
     }
 
     /// Sub-block `sub` of `block`: its offsets.
