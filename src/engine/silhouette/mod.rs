@@ -125,8 +125,9 @@ pub struct SilhouetteCutter {
     /// Pixels whose background is unknown (1): never seen free of the person while the
     /// background was estimated from the sequence (`voxarm background`). The person covered
     /// them in every frame sampled, so they count as foreground whatever the difference says;
-    /// their skin label comes from the skin key alone.
-    unknown: Option<Vec<u8>>,
+    /// their skin label comes from the skin key alone. Stored as their indices: a few
+    /// percent of the image, visited alone.
+    unknown: Option<Vec<u32>>,
 }
 
 impl SilhouetteCutter {
@@ -162,31 +163,33 @@ impl SilhouetteCutter {
                 background_px: [bg.width(), bg.height()],
             });
         }
-        self.unknown = unknown
-            .filter(|u| u.count() > 0)
-            .map(|u| u.bytes().to_vec());
+        // Masks are under 2^32 px (checked where they are made): the indices fit u32.
+        self.unknown = unknown.filter(|u| !u.is_empty()).map(|u| {
+            u.bytes()
+                .iter()
+                .enumerate()
+                .filter(|&(_, &b)| b != 0)
+                .map(|(i, _)| i as u32)
+                .collect()
+        });
         Ok(self)
     }
 
     /// Sets the unknown pixels to foreground, and their skin label to the skin key's.
-    fn fill_unknown(&self, image: &RgbImage, fg: &mut [u8], skin: Option<&mut [u8]>) {
+    fn fill_unknown(&self, image: &RgbImage, fg: &mut [u8], mut skin: Option<&mut [u8]>) {
         let Some(unknown) = &self.unknown else {
             return;
         };
-        let (w, h) = (image.width() as usize, image.height() as usize);
-        let key = skin
-            .is_some()
-            .then(|| pass::skin(image.as_raw(), w, h, self.skin));
-        for (i, &u) in unknown.iter().enumerate() {
-            if u != 0 {
-                fg[i] = 1;
+        let rgb = image.as_raw();
+        for &i in unknown {
+            let i = i as usize;
+            if let Some(f) = fg.get_mut(i) {
+                *f = 1;
             }
-        }
-        if let (Some(skin), Some(key)) = (skin, key) {
-            for ((s, &k), &u) in skin.iter_mut().zip(&key).zip(unknown) {
-                if u != 0 {
-                    *s = k;
-                }
+            if let (Some(skin), Some(p)) = (skin.as_deref_mut(), rgb.get(3 * i..3 * i + 3))
+                && let Some(s) = skin.get_mut(i)
+            {
+                *s = u8::from(self.skin.is_skin(p[0], p[1], p[2]));
             }
         }
     }
