@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::kalman::ArKalman;
-use super::{ArKalmanConfig, FilterError, estimate_sigma_w};
+use super::{ArKalmanConfig, FilterError, SigmaV, estimate_sigma_w};
 use crate::engine::pose::{PARAM_COUNT, PARAM_NAMES, TORSO_PARAM_COUNT, TORSO_PARAM_NAMES};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -24,21 +24,41 @@ pub struct PoseFilterConfig {
     /// Longest time (s) an arm's prediction may stand in for its measurement; after that the
     /// arm is searched again over a wide range.
     pub max_predict_s: f64,
+    /// The sigma_v floor as an acceleration (deg/s^2 for the angles; the torso's positions
+    /// take the same number in cm/s^2): with sigma_v from the residuals, its `min_deg`
+    /// becomes this times the frame time squared, so the floor follows the frame rate.
+    /// `None`: `filter.sigma_v` as it is.
+    pub arm_accel_deg_s2: Option<f64>,
 }
 
 impl Default for PoseFilterConfig {
     /// [`ArKalmanConfig::default`] for every parameter, one sigma_w for all until measured.
     /// Predictions stand for at most 0.3 s: half the period of a brisk wave (about 1.7 Hz),
     /// after which a constant-velocity guess is already swinging the wrong way.
+    ///
+    /// The arms' sigma_v floor: 5400 deg/s^2, 6 deg a frame at 30 fps. A constant-velocity
+    /// prediction misses by the acceleration times the frame time squared; in the real motion
+    /// clips of `../shared/data/mocap/BAR_CLIPS` at 30 fps the 95th percentile of a joint
+    /// angle's second difference is 1.7 to 11 deg a frame (punches to a wave; 6 to 7 for the
+    /// walk and the hop), about 5400 deg/s^2 in the middle. The 3 deg of
+    /// [`super::SigmaV::default`] (a calm gesture) made the filter lag every brisk move.
+    /// The torso's filters take the same floor: for its positions (6 cm a frame) that is far
+    /// above a body's acceleration, so they follow the fit (good to half a voxel) rather
+    /// than smooth a turn or a hop away; measured on the clips, a floor for the arms alone
+    /// lost 62 frames where both lost 52 (69 with the old 3).
     fn default() -> Self {
         Self {
             filter: ArKalmanConfig::default(),
             sigma_w_deg: None,
             torso_sigma_w: None,
             max_predict_s: 0.3,
+            arm_accel_deg_s2: Some(DEFAULT_ARM_ACCEL_DEG_S2),
         }
     }
 }
+
+/// [`PoseFilterConfig::arm_accel_deg_s2`]'s default.
+pub const DEFAULT_ARM_ACCEL_DEG_S2: f64 = 5400.0;
 
 impl PoseFilterConfig {
     /// The torso's sigma_w for a grid of `voxel_cm` voxels: the fit's position is good to
@@ -49,6 +69,20 @@ impl PoseFilterConfig {
             let a = self.filter.sigma_w_deg;
             [p, p, p, a, a, a]
         })
+    }
+
+    /// This config with the arms' sigma_v floor for `fps` frames a second
+    /// ([`Self::arm_accel_deg_s2`]).
+    pub fn at_frame_rate(&self, fps: f64) -> Self {
+        let mut config = self.clone();
+        if let (Some(accel), SigmaV::FromResiduals { min_deg, .. }) =
+            (self.arm_accel_deg_s2, &mut config.filter.sigma_v)
+            && fps.is_finite()
+            && fps > 0.0
+        {
+            *min_deg = accel / (fps * fps);
+        }
+        config
     }
 
     /// [`Self::max_predict_s`] in frames at `fps` (at least one).

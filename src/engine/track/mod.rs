@@ -233,7 +233,8 @@ impl Tracker {
         kalman: bool,
     ) -> Result<Self, TrackError> {
         let initial = project.initial_pose.ok_or(TrackError::NoInitialPose)?;
-        let runner = Runner::new(kalman, &initial, filter, project.grid.voxel_cm)?;
+        let fps = project.fps.unwrap_or(DEFAULT_FPS);
+        let runner = Runner::new(kalman, &initial, filter, project.grid.voxel_cm, fps)?;
         Ok(Self {
             runner,
             kalman,

@@ -49,14 +49,16 @@ impl Runner {
         initial: &InitialPose,
         config: &PoseFilterConfig,
         voxel_cm: f64,
+        fps: f64,
     ) -> Result<Self, FilterError> {
         let pose = BodyPose {
             placement: initial.placement,
             params_deg: initial.params_deg,
         };
         let filters = if kalman {
-            let mut arms = PoseFilter::new(config)?;
-            let mut torso = TorsoFilter::torso(config, voxel_cm)?;
+            let config = config.at_frame_rate(fps);
+            let mut arms = PoseFilter::new(&config)?;
+            let mut torso = TorsoFilter::torso(&config, voxel_cm)?;
             // The initial frame is the first measurement.
             arms.step(Some(initial.params_deg));
             torso.step(Some(initial.placement.params()));
