@@ -23,7 +23,9 @@ use super::jobs::Job;
 use super::shell::{PanelContext, side_column};
 use super::views::PART_COLOURS;
 use super::volume::VolumePanel;
-use crate::engine::filter::{Coefficients, Order, PoseFilterConfig, SigmaV};
+use crate::engine::filter::{
+    Coefficients, DEFAULT_ARM_ACCEL_DEG_S2, Order, PoseFilterConfig, SigmaV,
+};
 use crate::engine::fit::FitConfig;
 use crate::engine::pipeline::FramePipeline;
 use crate::engine::pose::{PARAM_COUNT, TorsoPlacement};
@@ -433,11 +435,33 @@ fn filter_ui(ui: &mut egui::Ui, filter: &mut PoseFilterConfig) {
             );
         }
         SigmaV::FromResiduals { min_deg, .. } => {
-            ui.add(
-                egui::Slider::new(min_deg, 0.1..=20.0)
-                    .text("sigma_v floor (°)")
-                    .logarithmic(true),
+            let mut from_motion = filter.arm_accel_deg_s2.is_some();
+            ui.checkbox(
+                &mut from_motion,
+                "sigma_v floor from the motion's acceleration",
+            )
+            .on_hover_text(
+                "The floor is this acceleration times the frame time squared, so it \
+                     follows the frame rate (5400 °/s² is 6° a frame at 30 fps)",
             );
+            match (from_motion, &mut filter.arm_accel_deg_s2) {
+                (true, Some(accel)) => {
+                    ui.add(
+                        egui::Slider::new(accel, 100.0..=50_000.0)
+                            .text("floor (°/s²)")
+                            .logarithmic(true),
+                    );
+                }
+                (true, accel @ None) => *accel = Some(DEFAULT_ARM_ACCEL_DEG_S2),
+                (false, accel) => {
+                    *accel = None;
+                    ui.add(
+                        egui::Slider::new(min_deg, 0.1..=20.0)
+                            .text("sigma_v floor (°)")
+                            .logarithmic(true),
+                    );
+                }
+            }
         }
     }
     ui.add(

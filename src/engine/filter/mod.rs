@@ -63,7 +63,8 @@ pub use config::{
 };
 pub use kalman::ArKalman;
 pub use pose_filter::{
-    FilterStep, ParamFilter, PoseFilter, PoseFilterConfig, TorsoFilter, estimate_sigma_w_pose,
+    DEFAULT_ARM_ACCEL_DEG_S2, FilterStep, ParamFilter, PoseFilter, PoseFilterConfig, TorsoFilter,
+    estimate_sigma_w_pose,
 };
 pub use refit::FitOutcome;
 pub use smooth::{ArModel, Smoothed, StatePrior, smooth};
