@@ -138,3 +138,31 @@ fn config_round_trips_through_json() {
         "unknown fields must be rejected"
     );
 }
+
+/// The sigma_v floor follows the frame rate: the same acceleration is a quarter of the
+/// degrees a frame at twice the rate; a fixed sigma_v and a cleared acceleration are kept.
+#[test]
+fn the_sigma_v_floor_is_an_acceleration_times_the_frame_time_squared() {
+    let floor = |config: &PoseFilterConfig| match config.filter.sigma_v {
+        SigmaV::FromResiduals { min_deg, .. } => Some(min_deg),
+        SigmaV::Fixed(_) => None,
+    };
+    let config = PoseFilterConfig::default();
+    let at_30 = floor(&config.at_frame_rate(30.0)).unwrap();
+    let at_60 = floor(&config.at_frame_rate(60.0)).unwrap();
+    assert!(
+        (at_30 - DEFAULT_ARM_ACCEL_DEG_S2 / 900.0).abs() < 1e-12,
+        "{at_30}"
+    );
+    assert!((at_60 - at_30 / 4.0).abs() < 1e-12, "{at_60} vs {at_30}");
+    let cleared = PoseFilterConfig {
+        arm_accel_deg_s2: None,
+        ..PoseFilterConfig::default()
+    };
+    assert_eq!(floor(&cleared.at_frame_rate(60.0)), floor(&cleared));
+    let mut fixed = PoseFilterConfig::default();
+    fixed.filter.sigma_v = SigmaV::Fixed(2.0);
+    assert_eq!(fixed.at_frame_rate(60.0).filter.sigma_v, SigmaV::Fixed(2.0));
+    // A frame rate that is not one leaves the configured floor.
+    assert_eq!(floor(&config.at_frame_rate(0.0)), floor(&config));
+}
