@@ -59,6 +59,41 @@ pub struct Args {
     pub json: bool,
 }
 
+/// The first line of a timing report: what was timed and on what.
+fn setup_line(pipeline: &FramePipeline, frames: usize, setup_ms: f64) -> String {
+    let grid = pipeline.carver.grid();
+    format!(
+        "{frames} frames, {} cameras, grid {:?} @ {} cm, {} threads (tables built in {setup_ms:.0} ms)",
+        pipeline.carver.cameras().len(),
+        grid.dims,
+        grid.voxel_cm,
+        rayon::current_num_threads()
+    )
+}
+
+/// `fields` with what was timed and on what (`frames`, `cameras`, `grid`, `voxel_cm`,
+/// `threads`, `setup_ms`).
+fn with_setup(
+    mut fields: serde_json::Value,
+    pipeline: &FramePipeline,
+    frames: usize,
+    setup_ms: f64,
+) -> serde_json::Value {
+    let grid = pipeline.carver.grid();
+    let setup = json!({
+        "frames": frames,
+        "cameras": pipeline.carver.cameras().len(),
+        "grid": grid.dims,
+        "voxel_cm": grid.voxel_cm,
+        "threads": rayon::current_num_threads(),
+        "setup_ms": setup_ms,
+    });
+    if let (Some(out), serde_json::Value::Object(setup)) = (fields.as_object_mut(), setup) {
+        out.extend(setup);
+    }
+    fields
+}
+
 fn ms_since(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
@@ -320,31 +355,27 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     let fit_ms = median(&mut fit_ms);
     let filter_ms = median(&mut filter_ms);
     let frame_ms = median(&mut frame_ms);
-    let grid = pipeline.carver.grid();
-    let cameras = pipeline.carver.cameras().len();
-    let threads = rayon::current_num_threads();
     let text = format!(
-        "{n} frames, {cameras} cameras, grid {:?} @ {} cm, {threads} threads (tables built in {setup_ms:.0} ms)\n\
+        "{}\n\
          median per frame: decode {decode_ms:.2} ms, silhouettes {silhouette_ms:.2} ms, carve {carve_ms:.2} ms, the person's part of the hull {person_ms:.2} ms ({voxels:.0} voxels), fit {fit_ms:.2} ms, filter {filter_ms:.3} ms; frame (without decode) {frame_ms:.2} ms\n",
-        grid.dims, grid.voxel_cm
+        setup_line(&pipeline, n, setup_ms)
     );
     Ok(Outcome {
-        json: json!({
-            "frames": n,
-            "decode_ms": decode_ms,
-            "silhouette_ms": silhouette_ms,
-            "carve_ms": carve_ms,
-            "person_ms": person_ms,
-            "fit_ms": fit_ms,
-            "filter_ms": filter_ms,
-            "frame_ms": frame_ms,
-            "voxels": voxels,
-            "cameras": cameras,
-            "threads": threads,
-            "grid": grid.dims,
-            "voxel_cm": grid.voxel_cm,
-            "setup_ms": setup_ms,
-        }),
+        json: with_setup(
+            json!({
+                "decode_ms": decode_ms,
+                "silhouette_ms": silhouette_ms,
+                "carve_ms": carve_ms,
+                "person_ms": person_ms,
+                "fit_ms": fit_ms,
+                "filter_ms": filter_ms,
+                "frame_ms": frame_ms,
+                "voxels": voxels,
+            }),
+            &pipeline,
+            n,
+            setup_ms,
+        ),
         text,
         exit_code: 0,
     })

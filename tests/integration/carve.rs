@@ -17,6 +17,18 @@ use voxarm::engine::studio::shapes::{Label, Primitive};
 use voxarm::engine::studio::{self, StudioConfig, disturb};
 use voxarm::engine::voxel::{Grid, GridError};
 
+/// The pixel a voxel centre falls in, `None` outside the image or behind the camera.
+fn pixel_of(cam: &Camera, centre: DVec3) -> Option<(usize, usize)> {
+    let (px, depth) = cam.project_with_depth(centre);
+    let (x, y) = (px.x.floor(), px.y.floor());
+    (depth > 0.0
+        && x >= 0.0
+        && y >= 0.0
+        && x < f64::from(cam.image_size_px[0])
+        && y < f64::from(cam.image_size_px[1]))
+    .then_some((x as usize, y as usize))
+}
+
 /// The plain definition: project every voxel centre, count rejecting cameras.
 pub fn reference(
     grid: &Grid,
@@ -29,15 +41,10 @@ pub fn reference(
         let centre = grid.center_of_index(v);
         let (mut rejections, mut views) = (0, 0);
         for (cam, mask) in cameras.iter().zip(masks) {
-            let (px, depth) = cam.project_with_depth(centre);
-            let (x, y) = (px.x.floor(), px.y.floor());
-            let inside = depth > 0.0
-                && x >= 0.0
-                && y >= 0.0
-                && x < f64::from(cam.image_size_px[0])
-                && y < f64::from(cam.image_size_px[1]);
-            let rejected = if inside {
-                !mask.get(x as usize, y as usize)
+            let pixel = pixel_of(cam, centre);
+            let inside = pixel.is_some();
+            let rejected = if let Some((x, y)) = pixel {
+                !mask.get(x, y)
             } else {
                 config.outside == OutsidePolicy::Reject
             };
@@ -69,17 +76,11 @@ fn reference_skin_and_blame(
         let centre = grid.center_of_index(v);
         let (mut skin_views, mut views, mut rejecting) = (0, 0, Vec::new());
         for (c, cam) in cameras.iter().enumerate() {
-            let (px, depth) = cam.project_with_depth(centre);
-            let (x, y) = (px.x.floor(), px.y.floor());
-            let inside = depth > 0.0
-                && x >= 0.0
-                && y >= 0.0
-                && x < f64::from(cam.image_size_px[0])
-                && y < f64::from(cam.image_size_px[1]);
-            views += usize::from(inside);
-            if inside {
-                skin_views += usize::from(skins[c].get(x as usize, y as usize));
-                if !masks[c].get(x as usize, y as usize) {
+            let pixel = pixel_of(cam, centre);
+            views += usize::from(pixel.is_some());
+            if let Some((x, y)) = pixel {
+                skin_views += usize::from(skins[c].get(x, y));
+                if !masks[c].get(x, y) {
                     rejecting.push(c);
                 }
             } else if config.outside == OutsidePolicy::Reject {

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use serde_json::json;
 
-use super::{Args, WARM_UP_FRAMES, ms_since};
+use super::{Args, WARM_UP_FRAMES, ms_since, setup_line, with_setup};
 use crate::cli::Outcome;
 use crate::engine::pipeline::FramePipeline;
 use crate::engine::project::Project;
@@ -63,29 +63,24 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     let silhouette_ms = median(&mut silhouette);
     let carve_ms = median(&mut carve);
     let voxels = median(&mut voxels);
-    let grid = pipeline.carver.grid();
-    let cameras = pipeline.carver.cameras().len();
-    let threads = rayon::current_num_threads();
     let text = format!(
-        "{n} frames, {cameras} cameras, grid {:?} @ {} cm, {threads} threads (tables built in {setup_ms:.0} ms)\n\
+        "{}\n\
          median per frame: silhouettes {silhouette_ms:.2} ms, carve {carve_ms:.2} ms ({voxels:.0} voxels kept), both {:.2} ms\n",
-        grid.dims,
-        grid.voxel_cm,
+        setup_line(&pipeline, n, setup_ms),
         silhouette_ms + carve_ms
     );
     Ok(Outcome {
-        json: json!({
-            "frames": n,
-            "cameras": cameras,
-            "grid": grid.dims,
-            "voxel_cm": grid.voxel_cm,
-            "threads": threads,
-            "setup_ms": setup_ms,
-            "silhouette_ms": silhouette_ms,
-            "carve_ms": carve_ms,
-            "total_ms": silhouette_ms + carve_ms,
-            "voxels": voxels,
-        }),
+        json: with_setup(
+            json!({
+                "silhouette_ms": silhouette_ms,
+                "carve_ms": carve_ms,
+                "total_ms": silhouette_ms + carve_ms,
+                "voxels": voxels,
+            }),
+            &pipeline,
+            n,
+            setup_ms,
+        ),
         text,
         exit_code: 0,
     })
