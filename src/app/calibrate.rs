@@ -204,12 +204,6 @@ impl CalibratePanel {
         let cam = &cameras[self.camera];
         let solve = loaded.calibration.get(self.camera);
         let report = solve.and_then(|s| s.as_ref().ok());
-        if loaded.is_solving(self.camera) {
-            ui.horizontal(|ui| {
-                ui.spinner();
-                ui.label("Solving this camera again (the figures below are the last solve)");
-            });
-        }
         match solve {
             Some(Ok(r)) => summary_ui(ui, r),
             Some(Err(e)) => {
@@ -250,6 +244,13 @@ impl CalibratePanel {
                     ui.end_row();
                 }
             });
+        // Below the table, so nothing above moves while a slow (refined) solve runs.
+        if loaded.is_solving(self.camera) {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label("Solving this camera again: the figures above are the last solve");
+            });
+        }
         command
     }
 

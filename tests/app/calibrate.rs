@@ -7,7 +7,7 @@ use egui_kittest::kittest::Queryable;
 use voxarm::app::Panel;
 use voxarm::engine::project::Project;
 
-use super::common::{click_at, harness, project_copy, show_panel, studio_dir};
+use super::common::{click_at, harness, project_copy, show_panel, studio_dir, wait_until};
 
 /// Screen positions are f32 points: a round trip image px -> screen -> image px at a few
 /// hundred px loses ~1e-4 px; a hundred times that is still far below a pixel.
@@ -69,6 +69,10 @@ fn clicking_the_image_places_the_selected_point() {
         (px, screen)
     };
     click_at(&mut harness, screen);
+    // The solve runs off the UI thread: wait for it to land.
+    wait_until(&mut harness, "the solve of the new click", |app| {
+        app.doc.as_ref().is_some_and(|d| !d.is_solving(0))
+    });
 
     let app = harness.state();
     let loaded = app.doc.as_ref().expect("project loaded");

@@ -11,7 +11,9 @@ use voxarm::engine::fault::{Fault, FaultKind};
 use voxarm::engine::pipeline::{CameraImage, camera_image_path};
 use voxarm::engine::project::Project;
 
-use super::common::{click_at, doc, harness, project_copy, show_panel, studio_dir, wait_for_frame};
+use super::common::{
+    click_at, doc, harness, project_copy, show_panel, studio_dir, wait_for_frame, wait_until,
+};
 
 fn click_of(app: &WorkbenchApp, point: &str) -> Option<[f64; 2]> {
     app.doc.as_ref()?.project.cameras[0]
@@ -46,7 +48,10 @@ fn undo_restores_the_previous_click_and_redo_brings_the_new_one_back() {
     harness.get_by_label("Undo").click();
     harness.run();
     assert_eq!(click_of(harness.state(), point), Some(before));
-    // The solve follows the undone click.
+    // The solve follows the undone click, once it lands (it runs off the UI thread).
+    wait_until(&mut harness, "the solve of the undone click", |app| {
+        app.doc.as_ref().is_some_and(|d| !d.is_solving(0))
+    });
     let report = doc(&harness).calibration[0].as_ref().expect("solvable");
     let p = report
         .points
