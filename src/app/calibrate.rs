@@ -13,18 +13,19 @@ use std::path::PathBuf;
 
 use egui::emath::TSTransform;
 use egui::{Color32, PointerButton, Pos2, Rect, Sense, Stroke, Vec2, pos2, vec2};
-use glam::{DVec2, DVec3};
+use glam::DVec2;
 
 use super::document::Document as LoadedProject;
 use super::shell::PanelContext;
+use overlay::{draw_loupe, draw_solve, to_pos};
+
+mod overlay;
 use crate::engine::calib::{CalibConfig, CalibReport, Correspondence, Method};
 use crate::engine::pipeline::{CameraImage, PipelineError, camera_image_path, load_camera_image};
 use crate::engine::project::ProjectCamera;
 
 /// Residual vectors are a pixel or two long: drawn this many times longer to be seen.
 const RESIDUAL_SCALE: f64 = 10.0;
-/// Length of the drawn world axes, cm (the cube's edge, so they read against it).
-const AXIS_LEN_CM: f64 = 50.0;
 /// Zoom per point of mouse-wheel scroll (about 1.1x per wheel notch of ~50 points).
 const ZOOM_PER_SCROLL_POINT: f32 = 0.002;
 /// Zoom limits, screen points per image pixel: from a thumbnail to single-pixel clicking.
@@ -32,11 +33,6 @@ const MIN_ZOOM: f32 = 0.05;
 const MAX_ZOOM: f32 = 64.0;
 /// Radius of a click marker, screen points.
 const MARKER_RADIUS: f32 = 5.0;
-/// Magnification of the loupe, screen points per image pixel on top of nothing: at 8 one
-/// image pixel is a clear square, and the 21 px around the cursor fill the loupe.
-const LOUPE_ZOOM: f32 = 8.0;
-/// Side of the loupe, screen points.
-const LOUPE_SIZE: f32 = 168.0;
 /// A left press this close to a marker (screen points) grabs it to drag it.
 const GRAB_RADIUS: f32 = 2.0 * MARKER_RADIUS;
 /// Width of the side column with the camera selector, points and report.
@@ -522,98 +518,4 @@ fn summary_ui(ui: &mut egui::Ui, r: &CalibReport) {
     if let Some(s) = r.center_sigma_cm {
         ui.label(format!("Camera centre uncertainty ±{s:.2} cm"));
     }
-}
-
-/// The target's edges and the world axes, through the solved camera.
-fn draw_solve(
-    painter: &egui::Painter,
-    screen_from_image: &TSTransform,
-    loaded: &LoadedProject,
-    report: &CalibReport,
-) {
-    let project = |p: DVec3| {
-        report
-            .camera
-            .project(p)
-            .map(|px| *screen_from_image * to_pos(px))
-    };
-    let edge = Stroke::new(1.5, Color32::from_rgb(0, 220, 255));
-    let points = &loaded.target.points;
-    for &(a, b) in &loaded.target.edges {
-        let (Some(pa), Some(pb)) = (points.get(a), points.get(b)) else {
-            continue;
-        };
-        if let (Some(sa), Some(sb)) = (project(pa.in_world_cm), project(pb.in_world_cm)) {
-            painter.line_segment([sa, sb], edge);
-        }
-    }
-    let Some(origin) = project(DVec3::ZERO) else {
-        return;
-    };
-    for (axis, color) in [
-        (DVec3::X, Color32::RED),
-        (DVec3::Y, Color32::GREEN),
-        (DVec3::Z, Color32::from_rgb(40, 80, 255)),
-    ] {
-        if let Some(tip) = project(axis * AXIS_LEN_CM) {
-            painter.line_segment([origin, tip], Stroke::new(3.0, color));
-        }
-    }
-}
-
-fn to_pos(px: DVec2) -> Pos2 {
-    pos2(px.x as f32, px.y as f32)
-}
-
-/// The magnifier: the image around `at_px` enlarged [`LOUPE_ZOOM`] times in a square next to
-/// the cursor (kept inside the canvas), with a crosshair on the pixel under the cursor.
-fn draw_loupe(
-    painter: &egui::Painter,
-    canvas: Rect,
-    texture: egui::TextureId,
-    image_size: Vec2,
-    at_px: Pos2,
-    cursor: Pos2,
-) {
-    let half_px = LOUPE_SIZE / LOUPE_ZOOM / 2.0;
-    let uv = Rect::from_min_max(
-        pos2(
-            (at_px.x - half_px) / image_size.x,
-            (at_px.y - half_px) / image_size.y,
-        ),
-        pos2(
-            (at_px.x + half_px) / image_size.x,
-            (at_px.y + half_px) / image_size.y,
-        ),
-    );
-    let gap = vec2(24.0, -24.0 - LOUPE_SIZE);
-    let mut min = cursor + gap;
-    if min.x + LOUPE_SIZE > canvas.max.x {
-        min.x = cursor.x - 24.0 - LOUPE_SIZE;
-    }
-    if min.y < canvas.min.y {
-        min.y = cursor.y + 24.0;
-    }
-    let rect = Rect::from_min_size(min, Vec2::splat(LOUPE_SIZE));
-    painter.rect_filled(rect, 0.0, Color32::from_gray(20));
-    painter.image(texture, rect, uv, Color32::WHITE);
-    let c = rect.center();
-    let cross = Stroke::new(1.0, Color32::from_rgb(255, 60, 60));
-    painter.line_segment([pos2(rect.min.x, c.y), pos2(c.x - 4.0, c.y)], cross);
-    painter.line_segment([pos2(c.x + 4.0, c.y), pos2(rect.max.x, c.y)], cross);
-    painter.line_segment([pos2(c.x, rect.min.y), pos2(c.x, c.y - 4.0)], cross);
-    painter.line_segment([pos2(c.x, c.y + 4.0), pos2(c.x, rect.max.y)], cross);
-    painter.rect_stroke(
-        rect,
-        0.0,
-        Stroke::new(1.5, Color32::WHITE),
-        egui::StrokeKind::Outside,
-    );
-    painter.text(
-        rect.left_bottom() + vec2(4.0, -4.0),
-        egui::Align2::LEFT_BOTTOM,
-        format!("{:.1}, {:.1} px", at_px.x, at_px.y),
-        egui::FontId::monospace(11.0),
-        Color32::WHITE,
-    );
 }

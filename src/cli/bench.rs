@@ -14,6 +14,7 @@ use serde_json::json;
 use super::Outcome;
 use glam::DVec3;
 
+use crate::engine::carve::Hull;
 use crate::engine::change::Change;
 use crate::engine::fault::Fault;
 use crate::engine::frame_cache::FrameCache;
@@ -92,6 +93,19 @@ fn with_setup(
         out.extend(setup);
     }
     fields
+}
+
+/// One frame's silhouettes and carve, with the time of each (ms).
+fn silhouettes_and_carve(
+    pipeline: &FramePipeline,
+    images: &[image::RgbImage],
+) -> anyhow::Result<(Hull, f64, f64)> {
+    let t = Instant::now();
+    let masks = pipeline.silhouettes(images)?;
+    let s = ms_since(t);
+    let t = Instant::now();
+    let hull = pipeline.carve(&masks)?;
+    Ok((hull, s, ms_since(t)))
 }
 
 fn ms_since(t: Instant) -> f64 {
@@ -314,12 +328,7 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         if index == first && k > 0 {
             tracker = Tracker::new(project, &filter, true)?;
         }
-        let t = Instant::now();
-        let masks = pipeline.silhouettes(images)?;
-        let s = ms_since(t);
-        let t = Instant::now();
-        let hull = pipeline.carve(&masks)?;
-        let c = ms_since(t);
+        let (hull, s, c) = silhouettes_and_carve(&pipeline, images)?;
         let t = Instant::now();
         let seed = DVec3::from_array(tracker.position_cm());
         let hull = frame::person_hull(project, hull, Some(seed));

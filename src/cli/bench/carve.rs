@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use serde_json::json;
 
-use super::{Args, WARM_UP_FRAMES, ms_since, setup_line, with_setup};
+use super::{Args, WARM_UP_FRAMES, ms_since, setup_line, silhouettes_and_carve, with_setup};
 use crate::cli::Outcome;
 use crate::engine::pipeline::FramePipeline;
 use crate::engine::project::Project;
@@ -48,12 +48,7 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     let (mut silhouette, mut carve, mut voxels) = (Vec::new(), Vec::new(), Vec::new());
     for k in 0..n + WARM_UP_FRAMES {
         let images = &frames[k % frames.len()];
-        let t = Instant::now();
-        let masks = pipeline.silhouettes(images)?;
-        let s = ms_since(t);
-        let t = Instant::now();
-        let hull = pipeline.carve(&masks)?;
-        let c = ms_since(t);
+        let (hull, s, c) = silhouettes_and_carve(&pipeline, images)?;
         if k >= WARM_UP_FRAMES {
             silhouette.push(s);
             carve.push(c);

@@ -4,7 +4,8 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::{CameraMasks, CarveConfig, CarveError, Carver, Scratch, all_present};
+use super::votes::Scratch;
+use super::{CameraMasks, CarveConfig, CarveError, Carver, all_present};
 
 /// Per camera: how many voxels it removed that the others kept, and which.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize)]
