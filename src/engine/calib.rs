@@ -8,6 +8,10 @@
 //! - [`Method::Dlt`] (default): Hartley-normalised homogeneous DLT, solved by SVD.
 //! - [`Method::Refined`]: `Dlt`, then Levenberg-Marquardt on the reprojection error in pixels
 //!   over `K` (5), rotation (3), translation (3) and optionally radial distortion k1, k2.
+//! - [`Method::Pnp`]: the lens known from board images ([`intrinsics`]), the pose alone from
+//!   the clicks ([`pnp`]). Chosen for every camera that has intrinsics (unless
+//!   `use_intrinsics` is off), whatever `method` says; asked for by name, a camera without
+//!   intrinsics is an error.
 //!
 //! The report gives per-point residuals, RMS and max (px), the condition number of the solved
 //! system, the camera centre, and per point the leave-one-out residual: the error that point
@@ -21,7 +25,14 @@ use serde::{Deserialize, Serialize};
 use super::camera::{Camera, CameraError};
 use super::target::Target;
 
+pub mod board;
+pub mod intrinsics;
+mod lm;
+pub mod pnp;
 mod refine;
+
+pub use intrinsics::Intrinsics;
+use refine::Free;
 
 /// A DLT needs 6 points: 11 unknowns, 2 equations per point.
 pub const MIN_POINTS: usize = 6;
@@ -38,9 +49,11 @@ pub enum Method {
     #[default]
     Dlt,
     Refined,
+    Pnp,
 }
 
 impl Method {
+    /// The solvers of cameras without intrinsics (what the method menu offers).
     pub const ALL: [Method; 3] = [Method::Paper, Method::Dlt, Method::Refined];
 
     pub fn name(self) -> &'static str {
@@ -48,6 +61,7 @@ impl Method {
             Method::Paper => "paper",
             Method::Dlt => "dlt",
             Method::Refined => "refined",
+            Method::Pnp => "pnp",
         }
     }
 }
@@ -68,6 +82,10 @@ pub struct CalibConfig {
     pub distortion: bool,
     /// Compute leave-one-out residuals (one extra solve per point).
     pub leave_one_out: bool,
+    /// Place cameras that have board intrinsics by PnP (the pose alone).
+    pub use_intrinsics: bool,
+    /// The chessboard of the `images.board` pictures.
+    pub board: board::BoardSpec,
 }
 
 impl Default for CalibConfig {
@@ -76,6 +94,8 @@ impl Default for CalibConfig {
             method: Method::Dlt,
             distortion: false,
             leave_one_out: true,
+            use_intrinsics: true,
+            board: board::BoardSpec::default(),
         }
     }
 }
@@ -119,6 +139,10 @@ pub enum CalibError {
         "camera '{camera}': the solve is degenerate ({reason}); click points spread over the whole cube"
     )]
     Degenerate { camera: String, reason: String },
+    #[error(
+        "camera '{camera}': method 'pnp' needs the camera's lens; run `voxarm intrinsics` on its board images first, or choose another method"
+    )]
+    NoIntrinsics { camera: String },
 }
 
 /// Result for one clicked point.
@@ -154,7 +178,7 @@ struct Checked {
     pixels: Vec<DVec2>,
 }
 
-/// Solves one camera.
+/// Solves one camera that has no intrinsics.
 pub fn calibrate(
     camera_name: &str,
     image_size_px: [u32; 2],
@@ -162,8 +186,39 @@ pub fn calibrate(
     correspondences: &[Correspondence],
     config: &CalibConfig,
 ) -> Result<CalibReport, CalibError> {
+    calibrate_camera(
+        camera_name,
+        image_size_px,
+        target,
+        correspondences,
+        config,
+        None,
+    )
+}
+
+/// Solves one camera; with `lens` (and `use_intrinsics`), by PnP.
+pub fn calibrate_camera(
+    camera_name: &str,
+    image_size_px: [u32; 2],
+    target: &Target,
+    correspondences: &[Correspondence],
+    config: &CalibConfig,
+    lens: Option<&Intrinsics>,
+) -> Result<CalibReport, CalibError> {
+    let lens = lens.filter(|_| config.use_intrinsics || config.method == Method::Pnp);
+    let method = if lens.is_some() {
+        Method::Pnp
+    } else if config.method == Method::Pnp {
+        return Err(CalibError::NoIntrinsics {
+            camera: camera_name.to_string(),
+        });
+    } else {
+        config.method
+    };
+    let config = &CalibConfig { method, ..*config };
+    let solver = Solver { config, lens };
     let checked = check_input(camera_name, target, correspondences, config)?;
-    let (camera, condition) = solve(camera_name, image_size_px, &checked, config)?;
+    let (camera, condition) = solve(camera_name, image_size_px, &checked, &solver)?;
     let mut points = Vec::with_capacity(checked.names.len());
     for i in 0..checked.names.len() {
         let (projected, depth) = camera.project_with_depth(checked.world[i]);
@@ -183,19 +238,18 @@ pub fn calibrate(
     }
     if config.leave_one_out {
         for (i, report) in points.iter_mut().enumerate() {
-            report.loo_px = leave_one_out(camera_name, image_size_px, &checked, config, i);
+            report.loo_px = leave_one_out(camera_name, image_size_px, &checked, &solver, i);
         }
     }
     let n = points.len() as f64;
     let rms_px = (points.iter().map(|p| p.residual_px.powi(2)).sum::<f64>() / n).sqrt();
     let max_px = points.iter().map(|p| p.residual_px).fold(0.0, f64::max);
-    let with_distortion = config.method == Method::Refined && config.distortion;
     let center_sigma_cm =
-        refine::center_sigma_cm(&camera, &checked.world, &checked.pixels, with_distortion);
+        refine::center_sigma_cm(&camera, &checked.world, &checked.pixels, solver.free());
     Ok(CalibReport {
         center_sigma_cm,
         camera,
-        method: config.method,
+        method,
         points,
         rms_px,
         max_px,
@@ -203,13 +257,33 @@ pub fn calibrate(
     })
 }
 
+/// How a camera is solved: the configuration and, for [`Method::Pnp`], the lens.
+struct Solver<'a> {
+    config: &'a CalibConfig,
+    lens: Option<&'a Intrinsics>,
+}
+
+impl Solver<'_> {
+    /// What the refinement (and the centre's uncertainty) moves.
+    fn free(&self) -> Free {
+        match (self.lens, self.config.method) {
+            (Some(lens), _) => pnp::pose_only(lens),
+            (None, Method::Refined) => Free::All {
+                distortion: self.config.distortion,
+            },
+            (None, _) => Free::All { distortion: false },
+        }
+    }
+}
+
 fn leave_one_out(
     camera_name: &str,
     image_size_px: [u32; 2],
     checked: &Checked,
-    config: &CalibConfig,
+    solver: &Solver,
     left_out: usize,
 ) -> Option<f64> {
+    let config = solver.config;
     let rest = Checked {
         names: without(&checked.names, left_out),
         world: without(&checked.world, left_out),
@@ -218,7 +292,7 @@ fn leave_one_out(
     if rest.names.len() < need_points(config) || coplanarity(&rest.world).0 {
         return None;
     }
-    let (camera, _) = solve(camera_name, image_size_px, &rest, config).ok()?;
+    let (camera, _) = solve(camera_name, image_size_px, &rest, solver).ok()?;
     let projected = camera.project(checked.world[left_out])?;
     Some((projected - checked.pixels[left_out]).length())
 }
@@ -312,8 +386,9 @@ fn solve(
     camera_name: &str,
     image_size_px: [u32; 2],
     checked: &Checked,
-    config: &CalibConfig,
+    solver: &Solver,
 ) -> Result<(Camera, f64), CalibError> {
+    let config = solver.config;
     let degenerate = |reason: String| CalibError::Degenerate {
         camera: camera_name.to_string(),
         reason,
@@ -340,10 +415,22 @@ fn solve(
             let (m, cond) = solve_dlt(&checked.world, &checked.pixels)
                 .ok_or_else(|| degenerate("the SVD did not converge".into()))?;
             let initial = to_camera(m)?;
-            let refined =
-                refine::refine(&initial, &checked.world, &checked.pixels, config.distortion)
-                    .ok_or_else(|| degenerate("Levenberg-Marquardt failed".into()))?;
+            let refined = refine::refine(&initial, &checked.world, &checked.pixels, solver.free())
+                .ok_or_else(|| degenerate("Levenberg-Marquardt failed".into()))?;
             Ok((refined, cond))
+        }
+        Method::Pnp => {
+            let lens = solver.lens.ok_or_else(|| CalibError::NoIntrinsics {
+                camera: camera_name.to_string(),
+            })?;
+            pnp::place(
+                camera_name,
+                image_size_px,
+                lens,
+                &checked.world,
+                &checked.pixels,
+            )
+            .ok_or_else(|| degenerate("the pose from the known lens did not converge".into()))
         }
     }
 }

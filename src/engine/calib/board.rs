@@ -1,0 +1,75 @@
+//! Calibration boards: the printed chessboard's layout, and its corners found in an image.
+//!
+//! Detection is the `calib-targets` crate's chessboard detector (ChESS corners, a labelled
+//! grid, sub-pixel positions; partial boards are fine). Its labels start at the visual
+//! top-left corner of what it found, so two images of one board may be labelled from
+//! different corners: harmless for a lens solve, where each image has its own board pose.
+
+use glam::DVec2;
+use image::GrayImage;
+use serde::{Deserialize, Serialize};
+
+/// The printed chessboard. Only `square_cm` enters a solve, and only the board poses: the
+/// lens does not depend on the board's scale. `inner_corners` is what the studio prints and
+/// what a detection larger than the board is checked against.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BoardSpec {
+    /// Inner corners across and down the board (squares minus one).
+    pub inner_corners: [u32; 2],
+    pub square_cm: f64,
+}
+
+impl Default for BoardSpec {
+    /// OpenCV's sample board: 9 x 6 inner corners; 3 cm squares (an A3 print).
+    fn default() -> Self {
+        Self {
+            inner_corners: [9, 6],
+            square_cm: 3.0,
+        }
+    }
+}
+
+/// One board corner: its grid label (column, row) and where it is in the image.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BoardCorner {
+    pub grid: [i32; 2],
+    pub pixel_px: DVec2,
+}
+
+/// The detector reports positions with the centre of pixel (i, j) at (i, j); voxarm puts it
+/// at (i + 0.5, j + 0.5).
+const PIXEL_CENTRE_OFFSET_PX: f64 = 0.5;
+
+/// Finds a chessboard in a grey image: its labelled corners, or `None` when no board (or
+/// one larger than `spec`, a mislabelled grid) is found.
+pub fn find_chessboard(gray: &GrayImage, spec: &BoardSpec) -> Option<Vec<BoardCorner>> {
+    use calib_targets::{chessboard::ChessboardParams, detect};
+    let chess = detect::default_chess_config();
+    let detection =
+        detect::detect_chessboard_best(gray, &chess, &ChessboardParams::sweep_default()).ok()?;
+    let corners: Vec<BoardCorner> = detection
+        .corners
+        .iter()
+        .map(|c| BoardCorner {
+            grid: [c.grid.u, c.grid.v],
+            pixel_px: DVec2::new(
+                f64::from(c.position.x) + PIXEL_CENTRE_OFFSET_PX,
+                f64::from(c.position.y) + PIXEL_CENTRE_OFFSET_PX,
+            ),
+        })
+        .collect();
+    let span = |axis: usize| {
+        let (lo, hi) = corners.iter().fold((i32::MAX, i32::MIN), |(lo, hi), c| {
+            (lo.min(c.grid[axis]), hi.max(c.grid[axis]))
+        });
+        (hi - lo + 1).max(0) as u32
+    };
+    let (a, b) = (span(0), span(1));
+    let (big, small) = (
+        spec.inner_corners[0].max(spec.inner_corners[1]),
+        spec.inner_corners[0].min(spec.inner_corners[1]),
+    );
+    let fits = a.max(b) <= big && a.min(b) <= small;
+    (fits && !corners.is_empty()).then_some(corners)
+}
