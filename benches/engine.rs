@@ -32,6 +32,7 @@ fn calibration(c: &mut Criterion) {
         .map(|p| Correspondence {
             point: p.name.clone(),
             pixel_px: camera.project(p.in_world_cm).unwrap().to_array(),
+            clicked_px: None,
         })
         .collect();
     for method in Method::ALL {

@@ -77,7 +77,11 @@ impl Command {
                     };
                     match cam.correspondences.iter_mut().find(|c| c.point == point) {
                         Some(c) => c.pixel_px = pixel_px,
-                        None => cam.correspondences.push(Correspondence { point, pixel_px }),
+                        None => cam.correspondences.push(Correspondence {
+                            point,
+                            pixel_px,
+                            clicked_px: None,
+                        }),
                     }
                 },
             ),

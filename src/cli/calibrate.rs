@@ -12,6 +12,7 @@ use serde_json::json;
 use super::Outcome;
 use crate::engine::calib::{self, Method};
 use crate::engine::project::Project;
+use crate::engine::snap;
 use crate::engine::studio::truth::Truth;
 use crate::engine::voxel::Grid;
 
@@ -25,6 +26,10 @@ pub struct Args {
     /// With `--method refined`: also estimate radial distortion k1, k2.
     #[arg(long)]
     pub distortion: bool,
+    /// Leave the clicks where they were made (default: snap every click not snapped before
+    /// to the marker centre or corner under it, as `calibration.snap` says).
+    #[arg(long)]
+    pub no_snap: bool,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -55,8 +60,30 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     let mut cameras_json = Vec::new();
     let mut text = String::new();
     let mut failures = 0;
+    let mut snaps = Vec::new();
+    for cam in &mut project.cameras {
+        let summary = if config.snap && !args.no_snap {
+            snap::snap_camera_clicks(cam, &args.project)
+                .with_context(|| format!("snapping the clicks of camera '{}'", cam.name))?
+        } else {
+            None
+        };
+        if let Some(s) = &summary
+            && s.snapped > 0
+        {
+            let _ = writeln!(
+                text,
+                "{}: {} clicks snapped to the image (moved {:.2} px on average), {} left as made",
+                cam.name, s.snapped, s.mean_shift_px, s.kept
+            );
+        }
+        snaps.push(summary);
+    }
     let reports = project.solve_cameras(&target, &config);
-    for (cam, report) in project.cameras.iter().zip(reports) {
+    for ((cam, report), snapped) in project.cameras.iter().zip(reports).zip(&snaps) {
+        let snap_json = snapped.as_ref().map(|s| {
+            json!({"snapped": s.snapped, "kept": s.kept, "earlier": s.earlier, "mean_shift_px": s.mean_shift_px})
+        });
         match report {
             Ok(r) => {
                 let c = r.camera.center_in_world();
@@ -87,6 +114,8 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
                     );
                 }
                 cameras_json.push(json!({
+                    "method": r.method.name(),
+                    "snap": snap_json,
                     "center_err_cm": center_err_cm,
                     "volume_err_px": volume_err.map(|(mean, max)| json!({"mean": mean, "max": max})),
                     "name": cam.name,
@@ -115,7 +144,7 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     })?;
     let _ = writeln!(
         text,
-        "wrote {} ({} of {} cameras solved, method {})",
+        "wrote {} ({} of {} cameras solved; method {}, pnp for cameras with a lens from `voxarm intrinsics`)",
         args.project.display(),
         project.cameras.len() - failures,
         project.cameras.len(),
@@ -138,7 +167,8 @@ fn write_text(text: &mut String, name: &str, r: &calib::CalibReport) {
     let c = r.camera.center_in_world();
     let _ = writeln!(
         text,
-        "{name}: {} points, RMS {:.3} px, max {:.3} px, condition {:.3e}, centre ({:.2}, {:.2}, {:.2}) cm{}",
+        "{name} ({}): {} points, RMS {:.3} px, max {:.3} px, condition {:.3e}, centre ({:.2}, {:.2}, {:.2}) cm{}",
+        r.method.name(),
         r.points.len(),
         r.rms_px,
         r.max_px,

@@ -17,6 +17,7 @@ pub mod calib_exchange;
 pub mod calibrate;
 pub mod carve;
 pub mod import;
+pub mod intrinsics;
 pub mod new;
 pub mod points;
 pub mod pose;
@@ -47,6 +48,8 @@ pub struct Cli {
 pub enum Command {
     /// Solve every camera's projection matrix from the clicked reference points.
     Calibrate(calibrate::Args),
+    /// Solve each camera's lens (K, k1, k2) from its chessboard pictures.
+    Intrinsics(intrinsics::Args),
     /// Silhouettes and visual hull of one frame (coverage, blame, PLY export).
     Carve(carve::Args),
     /// Estimate each camera's background from the sequence (no shot of the empty scene).
@@ -144,6 +147,7 @@ pub fn run(command: Command) -> i32 {
     match command {
         Command::Calibrate(args) => report(args.json, calibrate::run(&args)),
         Command::Studio(args) => report(args.json, studio::run(&args)),
+        Command::Intrinsics(args) => report(args.json, intrinsics::run(&args)),
         Command::Carve(args) => report(args.json, carve::run(&args)),
         Command::Background(args) => report(args.json, background::run(&args)),
         Command::Bench(args) => report(args.json, bench::run(&args)),

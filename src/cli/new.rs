@@ -33,6 +33,9 @@ pub struct Args {
     /// A camera's image of the calibration cube: NAME=FILE; with --quad just FILE.
     #[arg(long = "calibration")]
     pub calibrations: Vec<String>,
+    /// A camera's chessboard pictures for its lens (`voxarm intrinsics`): NAME=DIR.
+    #[arg(long = "board", value_parser = parse_named)]
+    pub boards: Vec<(String, PathBuf)>,
     /// Quad-split footage (4 cameras in one frame): a folder of frames or a video.
     #[arg(long)]
     pub quad: Option<PathBuf>,
@@ -113,10 +116,18 @@ pub fn spec(args: &Args) -> anyhow::Result<NewProject> {
     let quad_mode = args.quad.is_some();
     let (backgrounds, quad_background) = stills(&args.backgrounds, "background", quad_mode)?;
     let (calibrations, quad_calibration) = stills(&args.calibrations, "calibration", quad_mode)?;
-    for (name, _) in backgrounds.iter().chain(&calibrations) {
+    for (name, _) in backgrounds.iter().chain(&calibrations).chain(&args.boards) {
         if !args.cameras.iter().any(|(c, _)| c == name) {
             anyhow::bail!(
-                "--background/--calibration name camera '{name}', which no --camera gives"
+                "--background/--calibration/--board name camera '{name}', which no --camera gives"
+            );
+        }
+    }
+    for (name, dir) in &args.boards {
+        if !dir.is_dir() {
+            anyhow::bail!(
+                "--board {name}={}: not a folder; give the folder of that camera's chessboard pictures",
+                dir.display()
             );
         }
     }
@@ -153,6 +164,7 @@ pub fn spec(args: &Args) -> anyhow::Result<NewProject> {
                 path: path.clone(),
                 background: find(&backgrounds, name),
                 calibration: find(&calibrations, name),
+                board: find(&args.boards, name),
             })
             .collect(),
         quad,

@@ -48,6 +48,9 @@ pub struct Args {
     /// Calibration click noise (standard deviation, px).
     #[arg(long, default_value_t = StudioConfig::default().click_noise_px)]
     pub click_noise: f64,
+    /// Chessboard pictures per camera for `voxarm intrinsics` (0: none).
+    #[arg(long, default_value_t = StudioConfig::default().board_views)]
+    pub board_views: usize,
     /// A box hides the left forearm from one camera for ~10 frames.
     #[arg(long, default_value = "on")]
     pub occlusion: OnOff,
@@ -88,6 +91,7 @@ impl Args {
             k1: self.k1,
             noise_sigma: self.noise,
             click_noise_px: self.click_noise,
+            board_views: self.board_views,
             ..StudioConfig::default()
         };
         config.disturbances.occlusion = self.occlusion.is_on();

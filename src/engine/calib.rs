@@ -30,6 +30,7 @@ pub mod intrinsics;
 mod lm;
 pub mod pnp;
 mod refine;
+pub mod subpix;
 
 pub use intrinsics::Intrinsics;
 use refine::Free;
@@ -71,7 +72,11 @@ impl Method {
 #[serde(deny_unknown_fields)]
 pub struct Correspondence {
     pub point: String,
+    /// Where the solve takes the point: the click, or where it was snapped to.
     pub pixel_px: [f64; 2],
+    /// The click as made, when `pixel_px` is snapped to the image feature under it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clicked_px: Option<[f64; 2]>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -86,6 +91,8 @@ pub struct CalibConfig {
     pub use_intrinsics: bool,
     /// The chessboard of the `images.board` pictures.
     pub board: board::BoardSpec,
+    /// Snap every new click to the marker centre or corner under it.
+    pub snap: bool,
 }
 
 impl Default for CalibConfig {
@@ -96,6 +103,7 @@ impl Default for CalibConfig {
             leave_one_out: true,
             use_intrinsics: true,
             board: board::BoardSpec::default(),
+            snap: true,
         }
     }
 }

@@ -173,6 +173,7 @@ mod tests {
         new.cameras[1].correspondences.push(Correspondence {
             point: "corner_000".into(),
             pixel_px: [10.0, 20.0],
+            clicked_px: None,
         });
         let c = Change::between(&old, &new);
         assert_eq!(c.solve, [1]);
@@ -215,6 +216,7 @@ mod tests {
         clicked.cameras[1].correspondences.push(Correspondence {
             point: "corner_000".into(),
             pixel_px: [1.0, 2.0],
+            clicked_px: None,
         });
         let shown = Change::between(&old, &clicked);
         assert!(Change::clicks(1).covers(&shown));

@@ -31,7 +31,9 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::calib::{CalibConfig, CalibError, CalibReport, Correspondence, calibrate};
+use super::calib::{
+    CalibConfig, CalibError, CalibReport, Correspondence, Intrinsics, calibrate_camera,
+};
 use super::camera::{Camera, CameraError, RadialDistortion, matrix_from_rows, matrix_to_rows};
 use super::carve::CarveConfig;
 use super::filter::PoseFilterConfig;
@@ -125,6 +127,10 @@ pub struct CameraImages {
     /// Frame path pattern with a printf-style index, e.g. `images/front/frame_%06d.png`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub frames: Option<String>,
+    /// Chessboard pictures for the lens (`voxarm intrinsics`): a printf-style pattern
+    /// numbered from 0 or 1 (`images/front/board_%03d.png`) or a folder (every image in it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub board: Option<String>,
     /// The number in the file name of the project's frame 0 (footage numbered from 1 has
     /// `first_frame: 1`).
     #[serde(default, skip_serializing_if = "is_default")]
@@ -160,6 +166,9 @@ pub struct ProjectCamera {
     pub correspondences: Vec<Correspondence>,
     #[serde(default)]
     pub images: CameraImages,
+    /// The lens from board images (`voxarm intrinsics`); with it the camera is placed by PnP.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub intrinsics: Option<Intrinsics>,
     /// This camera's replacements for the shared silhouette settings.
     #[serde(default, skip_serializing_if = "is_default")]
     pub silhouette: SilhouetteOverrides,
@@ -483,12 +492,13 @@ impl Project {
         config: &CalibConfig,
     ) -> Result<CalibReport, CalibError> {
         let cam = &mut self.cameras[index];
-        let report = calibrate(
+        let report = calibrate_camera(
             &cam.name,
             cam.image_size_px,
             target,
             &cam.correspondences,
             config,
+            cam.intrinsics.as_ref(),
         );
         if let Ok(r) = &report {
             cam.store_solve(r);
@@ -546,6 +556,7 @@ mod tests {
                 correspondences: vec![Correspondence {
                     point: "corner_000".into(),
                     pixel_px: [1.0, 2.0],
+                    clicked_px: None,
                 }],
                 images: CameraImages::default(),
                 silhouette: SilhouetteOverrides::default(),

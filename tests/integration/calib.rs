@@ -32,6 +32,7 @@ fn clicks(camera: &Camera, target: &Target, noise_px: f64, seed: u64) -> Vec<Cor
             Correspondence {
                 point: p.name.clone(),
                 pixel_px: (px + noise).to_array(),
+                clicked_px: None,
             }
         })
         .collect()
@@ -318,6 +319,7 @@ fn bad_input_gives_typed_errors() {
         .map(|c| Correspondence {
             point: c.point.clone(),
             pixel_px: [640.0 - c.pixel_px[0], c.pixel_px[1]],
+            clicked_px: None,
         })
         .collect();
     assert!(matches!(

@@ -4,10 +4,15 @@
 //! grid, sub-pixel positions; partial boards are fine). Its labels start at the visual
 //! top-left corner of what it found, so two images of one board may be labelled from
 //! different corners: harmless for a lens solve, where each image has its own board pose.
+//! Its ChESS positions are 0.1 to 0.3 px from the true corners on clean rendered boards, so
+//! every corner is refined by [`super::subpix`] (gradients orthogonal to the edges), which
+//! brings them to a few hundredths of a pixel.
 
 use glam::DVec2;
 use image::GrayImage;
 use serde::{Deserialize, Serialize};
+
+use super::subpix::{self, Kind, Picture};
 
 /// The printed chessboard. Only `square_cm` enters a solve, and only the board poses: the
 /// lens does not depend on the board's scale. `inner_corners` is what the studio prints and
@@ -40,6 +45,12 @@ pub struct BoardCorner {
 /// The detector reports positions with the centre of pixel (i, j) at (i, j); voxarm puts it
 /// at (i + 0.5, j + 0.5).
 const PIXEL_CENTRE_OFFSET_PX: f64 = 0.5;
+/// The refinement window's half side as a share of the board's square in pixels (well
+/// inside the square, so no other corner is in it), and its bounds.
+const WINDOW_PER_CELL: f64 = 0.35;
+const WINDOW_HALF_PX: (u32, u32) = (2, 7);
+/// A refinement that moves a detected corner farther than this is not trusted.
+const MAX_REFINE_SHIFT_PX: f64 = 1.5;
 
 /// Finds a chessboard in a grey image: its labelled corners, or `None` when no board (or
 /// one larger than `spec`, a mislabelled grid) is found.
@@ -48,15 +59,29 @@ pub fn find_chessboard(gray: &GrayImage, spec: &BoardSpec) -> Option<Vec<BoardCo
     let chess = detect::default_chess_config();
     let detection =
         detect::detect_chessboard_best(gray, &chess, &ChessboardParams::sweep_default()).ok()?;
+    let cell_px = f64::from(detection.cell_size.unwrap_or(10.0));
+    let half =
+        ((cell_px * WINDOW_PER_CELL).round() as u32).clamp(WINDOW_HALF_PX.0, WINDOW_HALF_PX.1);
     let corners: Vec<BoardCorner> = detection
         .corners
         .iter()
-        .map(|c| BoardCorner {
-            grid: [c.grid.u, c.grid.v],
-            pixel_px: DVec2::new(
+        .map(|c| {
+            let found = DVec2::new(
                 f64::from(c.position.x) + PIXEL_CENTRE_OFFSET_PX,
                 f64::from(c.position.y) + PIXEL_CENTRE_OFFSET_PX,
-            ),
+            );
+            let refined = subpix::refine(
+                Picture::Gray(gray),
+                found,
+                half,
+                Kind::Corner,
+                MAX_REFINE_SHIFT_PX,
+            )
+            .map_or(found, |f| f.position_px);
+            BoardCorner {
+                grid: [c.grid.u, c.grid.v],
+                pixel_px: refined,
+            }
         })
         .collect();
     let span = |axis: usize| {

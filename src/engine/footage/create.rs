@@ -37,6 +37,8 @@ pub struct CameraSource {
     pub path: PathBuf,
     pub background: Option<PathBuf>,
     pub calibration: Option<PathBuf>,
+    /// A folder of chessboard pictures for the lens (`voxarm intrinsics`).
+    pub board: Option<PathBuf>,
 }
 
 /// Everything needed to make a project from footage.
@@ -196,7 +198,13 @@ pub fn create(
                     frames: Some(frames.pattern.clone()),
                     first_frame: footage.first,
                     region_px: None,
+                    board: cam.board.as_deref().map(|p| {
+                        stored_image_path(p, project_path)
+                            .to_string_lossy()
+                            .into_owned()
+                    }),
                 },
+                intrinsics: None,
                 silhouette: Default::default(),
             });
         }
@@ -276,7 +284,9 @@ fn quad_cameras(
                 frames: Some(frames.clone()),
                 first_frame,
                 region_px: Some(region),
+                board: None,
             },
+            intrinsics: None,
             silhouette: Default::default(),
         });
     }

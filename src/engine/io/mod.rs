@@ -394,6 +394,7 @@ pub(crate) fn build_project(
                 frames,
                 ..CameraImages::default()
             },
+            intrinsics: None,
             silhouette: Default::default(),
         });
         solved.push(camera);

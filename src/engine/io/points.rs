@@ -142,6 +142,7 @@ pub fn parse_csv(
             correspondence: Correspondence {
                 point: point.to_string(),
                 pixel_px: [u, v],
+                clicked_px: None,
             },
         });
     }
@@ -205,6 +206,7 @@ mod tests {
             correspondences: vec![Correspondence {
                 point: "corner_000".into(),
                 pixel_px: [1.0, 2.0],
+                clicked_px: None,
             }],
             images: Default::default(),
             silhouette: Default::default(),
@@ -219,6 +221,7 @@ mod tests {
         p.cameras[1].correspondences.push(Correspondence {
             point: target.points[3].name.clone(),
             pixel_px: [123.456_789_012_345, 0.1 + 0.2],
+            clicked_px: None,
         });
         let csv = to_csv(&p);
         let rows = parse_csv(&csv, Path::new("c.csv"), &p, &target).unwrap();

@@ -18,6 +18,7 @@
 //! Rendering is CPU ray casting of analytic shapes ([`render`]), deterministic for a seed.
 //! World: cm, X the person's front, Y the person's left, Z up, origin at the waist.
 
+pub mod boards;
 pub mod disturb;
 pub mod framing;
 pub mod noise;
@@ -74,6 +75,8 @@ pub struct StudioConfig {
     pub noise_sigma: f64,
     /// Standard deviation of the simulated calibration clicks, px.
     pub click_noise_px: f64,
+    /// Chessboard images per camera for the lens calibration (0: none).
+    pub board_views: usize,
     pub disturbances: DisturbanceConfig,
 }
 
@@ -94,6 +97,7 @@ impl Default for StudioConfig {
             k1: 0.0,
             noise_sigma: 2.0,
             click_noise_px: 0.5,
+            board_views: boards::DEFAULT_BOARD_VIEWS,
             disturbances: DisturbanceConfig {
                 occlusion: true,
                 dropped_frames: 0,
@@ -183,6 +187,13 @@ fn check(config: &StudioConfig) -> Result<(), StudioError> {
             "use 0 to 64 levels",
         );
     }
+    if config.board_views > 200 {
+        return bad(
+            "board views",
+            config.board_views.to_string(),
+            "use 0 to 200 board images per camera",
+        );
+    }
     if !(config.click_noise_px.is_finite() && (0.0..=20.0).contains(&config.click_noise_px)) {
         return bad(
             "click noise",
@@ -268,7 +279,18 @@ pub fn generate(
         .collect();
     write::prepare_dirs(out_dir, &cameras)?;
 
-    let total = cameras.len() * (frames + 2);
+    let board_spec = crate::engine::calib::board::BoardSpec::default();
+    let board_jobs: Vec<(usize, usize, render::PlacedBoard)> = cameras
+        .iter()
+        .enumerate()
+        .flat_map(|(c, cam)| {
+            boards::board_poses(cam, &board_spec, config.board_views, config.seed, c)
+                .into_iter()
+                .enumerate()
+                .map(move |(k, b)| (c, k, b))
+        })
+        .collect();
+    let total = cameras.len() * (frames + 2) + board_jobs.len();
     let done = AtomicUsize::new(0);
     let tick = || progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
     let settings = |camera: usize, stream: u64, noise_factor: f64, gain: f64| RenderSettings {
@@ -304,6 +326,18 @@ pub fn generate(
             Ok(())
         })?;
 
+    // The chessboard held in front of each camera, for its lens.
+    board_jobs.par_iter().try_for_each(|(c, k, board)| {
+        if cancel.load(Ordering::Relaxed) {
+            return Err(StudioError::Cancelled);
+        }
+        let s = settings(*c, BOARD_STREAM + *k as u64, 1.0, 1.0);
+        let rgb = renderers[*c].render_board(board, &s);
+        write::png(&out_dir.join(write::board_rel(&cameras[*c], *k)), &rgb)?;
+        tick();
+        Ok(())
+    })?;
+
     // Motion frames.
     let jobs: Vec<(usize, usize)> = (0..frames)
         .flat_map(|f| (0..cameras.len()).map(move |c| (f, c)))
@@ -337,7 +371,7 @@ pub fn generate(
     };
     let clicks = simulate_clicks(&cameras, &target, &cube_scene, config);
     let click_count = clicks.iter().map(Vec::len).sum();
-    write::project(out_dir, config, &cameras, clicks, &clip)?;
+    write::project(out_dir, config, &cameras, clicks, &clip, &board_spec)?;
     let disturbances = schedule.describe(&cameras);
     write::truth(
         out_dir,
@@ -362,6 +396,9 @@ pub fn generate(
         disturbances,
     })
 }
+
+/// Noise streams of the board images (frames use their index, the room and cube 999_998/9).
+const BOARD_STREAM: u64 = 990_000;
 
 /// The clicks a careful person makes on the calibration image: every marker that is mostly
 /// visible and inside the image, at its true projection plus Gaussian noise.
@@ -403,6 +440,7 @@ pub fn simulate_clicks(
                 out.push(Correspondence {
                     point: p.name.clone(),
                     pixel_px: [px.x + dx, px.y + dy],
+                    clicked_px: None,
                 });
             }
             out

@@ -21,7 +21,10 @@ use super::room::{Lighting, PreparedLighting, Room};
 use super::shapes::{Hit, Label, Primitive, ROOM_ID, nearest_hit};
 use crate::engine::camera::{Camera, Ray};
 
+mod board;
 mod tiles;
+
+pub use board::PlacedBoard;
 
 pub use tiles::TILE_PX;
 use tiles::{RayTable, Tiles};

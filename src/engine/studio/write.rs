@@ -15,6 +15,7 @@ use super::scene::PersonShape;
 use super::truth::{self, Truth, TruthCamera, TruthFrame};
 use super::{StudioConfig, StudioError};
 use crate::engine::calib::Correspondence;
+use crate::engine::calib::board::BoardSpec;
 use crate::engine::camera::Camera;
 use crate::engine::fsutil;
 use crate::engine::motion::MotionClip;
@@ -40,6 +41,14 @@ pub fn image_rel(camera: &Camera, name: &str) -> PathBuf {
 
 pub fn frame_pattern(camera: &Camera) -> String {
     format!("images/{}/frame_%06d.png", camera.name)
+}
+
+pub fn board_pattern(camera: &Camera) -> String {
+    format!("images/{}/board_%03d.png", camera.name)
+}
+
+pub fn board_rel(camera: &Camera, view: usize) -> PathBuf {
+    image_rel(camera, &format!("board_{view:03}"))
 }
 
 pub fn frame_rel(camera: &Camera, frame: usize) -> PathBuf {
@@ -75,6 +84,7 @@ pub fn project(
     cameras: &[Camera],
     clicks: Vec<Vec<Correspondence>>,
     clip: &MotionClip,
+    board: &BoardSpec,
 ) -> Result<(), StudioError> {
     let frames = clip.frames.len();
     let target_path = out_dir.join("target.json");
@@ -93,14 +103,17 @@ pub fn project(
                 background: Some(image_rel(cam, "background")),
                 calibration: Some(image_rel(cam, "calibration")),
                 frames: Some(frame_pattern(cam)),
+                board: (config.board_views > 0).then(|| board_pattern(cam)),
                 ..CameraImages::default()
             },
+            intrinsics: None,
             silhouette: Default::default(),
         })
         .collect();
     let mut project = Project::new("studio demo", cams);
     project.target = Some(PathBuf::from("target.json"));
     project.fps = Some(config.fps);
+    project.calibration.board = *board;
     project.frame_count = frames;
     // The engine's default carve: the whole person from the foreground, skin labelled, so
     // the torso can be tracked and an arm hidden by it in one view survives.
