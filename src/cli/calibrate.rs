@@ -80,6 +80,19 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         snaps.push(summary);
     }
     let reports = project.solve_cameras(&target, &config);
+    let solved: Vec<calib::checks::Solved> = project
+        .cameras
+        .iter()
+        .zip(&reports)
+        .filter_map(|(cam, r)| {
+            r.as_ref().ok().map(|r| calib::checks::Solved {
+                camera: &r.camera,
+                clicks: &cam.correspondences,
+            })
+        })
+        .collect();
+    let checks = calib::checks::run(&target, &solved);
+    drop(solved);
     for ((cam, report), snapped) in project.cameras.iter().zip(reports).zip(&snaps) {
         let snap_json = snapped.as_ref().map(|s| {
             json!({"snapped": s.snapped, "kept": s.kept, "earlier": s.earlier, "mean_shift_px": s.mean_shift_px})
@@ -135,6 +148,19 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
             }
         }
     }
+    for c in checks.iter().filter(|c| !c.ok) {
+        let who = c
+            .camera
+            .as_deref()
+            .map_or_else(String::new, |n| format!("{n}: "));
+        let _ = writeln!(text, "WARNING ({}): {who}{}", c.check, c.message);
+    }
+    let passed = checks.iter().filter(|c| c.ok).count();
+    let _ = writeln!(
+        text,
+        "checks: {passed} of {} passed (triangulated target geometry, cameras' agreement, up direction, in front, not mirrored)",
+        checks.len()
+    );
     project.calibration = config;
     project.save(&args.project).with_context(|| {
         format!(
@@ -151,7 +177,7 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         config.method.name()
     );
     Ok(Outcome {
-        json: json!({ "method": config.method.name(), "cameras": cameras_json }),
+        json: json!({ "method": config.method.name(), "cameras": cameras_json, "checks": checks }),
         text,
         exit_code: i32::from(failures > 0) * 2,
     })

@@ -26,6 +26,7 @@ use super::camera::{Camera, CameraError};
 use super::target::Target;
 
 pub mod board;
+pub mod checks;
 pub mod intrinsics;
 mod lm;
 pub mod pnp;

@@ -193,6 +193,120 @@ pub fn refine(
     last
 }
 
+/// Rays cast from a marker's centre estimate to find its rim, and their sampling.
+const RIM_RAYS: usize = 48;
+const RIM_STEP_PX: f64 = 0.25;
+const RIM_PASSES: usize = 3;
+/// The rim's centre and the gradient lines' centre differ by a highlight's pull (under a
+/// pixel); farther apart, the rim fit latched onto something else.
+const RIM_MAX_DISAGREEMENT_PX: f64 = 1.5;
+
+/// The radially-oriented edge strength at a sub-pixel position (bilinear between pixel
+/// centres): the structure tensor's component along `radial`.
+fn radial_strength(picture: Picture, p: DVec2, radial: DVec2) -> Option<f64> {
+    let (w, h) = picture.size();
+    let (fx, fy) = (p.x - 0.5, p.y - 0.5);
+    let (x0, y0) = (fx.floor() as i64, fy.floor() as i64);
+    if x0 < 1 || y0 < 1 || x0 + 2 >= w || y0 + 2 >= h {
+        return None;
+    }
+    let (ax, ay) = (fx - x0 as f64, fy - y0 as f64);
+    let at = |x: i64, y: i64| {
+        let t = picture.tensor(x as u32, y as u32);
+        radial.dot(t * radial)
+    };
+    Some(
+        at(x0, y0) * (1.0 - ax) * (1.0 - ay)
+            + at(x0 + 1, y0) * ax * (1.0 - ay)
+            + at(x0, y0 + 1) * (1.0 - ax) * ay
+            + at(x0 + 1, y0 + 1) * ax * ay,
+    )
+}
+
+/// A round marker's centre from its rim: along rays from `start`, the radius of the
+/// strongest radial edge (parabola-refined), then a circle fitted to those rim points
+/// (algebraic; rays whose radius is far from the median, into a rod or an occluder, left
+/// out), re-cast from the new centre.
+/// Unlike the gradient-line fit it is not pulled toward a lit marker's highlight.
+fn rim_circle(picture: Picture, start: DVec2, max_radius_px: f64) -> Option<Feature> {
+    let mut centre = start;
+    let mut last = None;
+    for _ in 0..RIM_PASSES {
+        let mut rim = Vec::with_capacity(RIM_RAYS);
+        for k in 0..RIM_RAYS {
+            let angle = k as f64 * std::f64::consts::TAU / RIM_RAYS as f64;
+            let dir = DVec2::new(angle.cos(), angle.sin());
+            let steps = (max_radius_px / RIM_STEP_PX) as usize;
+            let samples: Vec<f64> = (1..=steps)
+                .map(|i| radial_strength(picture, centre + dir * (i as f64 * RIM_STEP_PX), dir))
+                .collect::<Option<_>>()?;
+            let (best, &peak) = samples
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1.total_cmp(b.1))?;
+            if peak <= 0.0 {
+                continue;
+            }
+            let offset = if best > 0 && best + 1 < samples.len() {
+                let (a, b, c) = (samples[best - 1], peak, samples[best + 1]);
+                let den = a - 2.0 * b + c;
+                if den < 0.0 { 0.5 * (a - c) / den } else { 0.0 }
+            } else {
+                0.0
+            };
+            let r = (best as f64 + 1.0 + offset) * RIM_STEP_PX;
+            rim.push((centre + dir * r, peak));
+        }
+        // Rays that ran into a rod or a neighbour: radii far from the median.
+        let mut radii: Vec<f64> = rim.iter().map(|(p, _)| (*p - centre).length()).collect();
+        radii.sort_by(f64::total_cmp);
+        let median = *radii.get(radii.len() / 2)?;
+        let keep: Vec<(DVec2, f64)> = rim
+            .iter()
+            .copied()
+            .filter(|(p, _)| ((*p - centre).length() - median).abs() <= (0.2 * median).max(0.75))
+            .collect();
+        let (c, r) = fit_circle(&keep)?;
+        let rms = (keep
+            .iter()
+            .map(|(p, _)| ((*p - c).length() - r).powi(2))
+            .sum::<f64>()
+            / keep.len() as f64)
+            .sqrt();
+        centre = c;
+        last = Some(Feature {
+            position_px: c,
+            spread_px: rms,
+            isotropy: 1.0,
+        });
+        if !(r > 0.5 && r < max_radius_px) {
+            return None;
+        }
+    }
+    last
+}
+
+/// Least-squares circle through weighted points (Kasa): `x^2 + y^2 + D x + E y + F = 0`.
+fn fit_circle(points: &[(DVec2, f64)]) -> Option<(DVec2, f64)> {
+    if points.len() < 5 {
+        return None;
+    }
+    let origin = points.iter().map(|(p, _)| *p).sum::<DVec2>() / points.len() as f64;
+    let mut a = nalgebra::Matrix3::<f64>::zeros();
+    let mut b = nalgebra::Vector3::<f64>::zeros();
+    for (p, _) in points {
+        let q = *p - origin;
+        let row = nalgebra::Vector3::new(q.x, q.y, 1.0);
+        let rhs = -(q.x * q.x + q.y * q.y);
+        a += row * row.transpose();
+        b += row * rhs;
+    }
+    let x = a.lu().solve(&b)?;
+    let c = DVec2::new(-x[0] / 2.0, -x[1] / 2.0);
+    let r2 = c.length_squared() - x[2];
+    (r2 > 0.0).then(|| (origin + c, r2.sqrt()))
+}
+
 /// A click moved onto the feature under it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Snap {
@@ -206,7 +320,7 @@ pub struct Snap {
 /// corner's edges over a dozen pixels.
 const SNAP_HALF_PX: u32 = 6;
 /// A fit whose gradient lines miss its point by more than this (RMS) found no feature.
-const SNAP_MAX_SPREAD_PX: f64 = 1.2;
+const SNAP_MAX_SPREAD_PX: f64 = 0.8;
 /// Fits fixed in one direction only (an edge, not a corner or a marker) are refused.
 const SNAP_MIN_ISOTROPY: f64 = 0.25;
 
@@ -216,7 +330,14 @@ pub fn snap(picture: Picture, click_px: DVec2, max_shift_px: f64) -> Option<Snap
     [Kind::Centre, Kind::Corner]
         .into_iter()
         .filter_map(|kind| {
-            let f = refine(picture, click_px, SNAP_HALF_PX, kind, max_shift_px)?;
+            let mut f = refine(picture, click_px, SNAP_HALF_PX, kind, max_shift_px)?;
+            if kind == Kind::Centre {
+                let start = f.position_px;
+                f = rim_circle(picture, start, f64::from(SNAP_HALF_PX) + 2.0).filter(|r| {
+                    (r.position_px - click_px).length() <= max_shift_px
+                        && (r.position_px - start).length() <= RIM_MAX_DISAGREEMENT_PX
+                })?;
+            }
             (f.spread_px <= SNAP_MAX_SPREAD_PX && f.isotropy >= SNAP_MIN_ISOTROPY).then_some(Snap {
                 position_px: f.position_px,
                 kind,
