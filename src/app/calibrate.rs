@@ -17,12 +17,15 @@ use glam::DVec2;
 
 use super::document::Document as LoadedProject;
 use super::shell::PanelContext;
+use lens::{checks_ui, lens_ui, placed_ui, snapped};
 use overlay::{draw_loupe, draw_solve, to_pos};
 
+mod lens;
 mod overlay;
 use crate::engine::calib::{CalibConfig, CalibReport, Correspondence, Method};
 use crate::engine::pipeline::{CameraImage, PipelineError, camera_image_path, load_camera_image};
 use crate::engine::project::ProjectCamera;
+use crate::engine::snap;
 
 /// Residual vectors are a pixel or two long: drawn this many times longer to be seen.
 const RESIDUAL_SCALE: f64 = 10.0;
@@ -48,6 +51,13 @@ pub enum Command {
         camera: usize,
         point: String,
         pixel_px: [f64; 2],
+        /// The click as made, when `pixel_px` is where it was snapped to.
+        clicked_px: Option<[f64; 2]>,
+    },
+    /// Put the snapped click of `point` back where it was clicked.
+    Unsnap {
+        camera: usize,
+        point: String,
     },
     /// Remove the click of `point` in camera `camera`.
     DeleteClick {
@@ -68,6 +78,7 @@ impl Command {
                 camera,
                 point,
                 pixel_px,
+                clicked_px,
             } => doc.edit_as(
                 &format!("click {camera} {point}"),
                 Change::clicks(camera),
@@ -76,15 +87,29 @@ impl Command {
                         return;
                     };
                     match cam.correspondences.iter_mut().find(|c| c.point == point) {
-                        Some(c) => c.pixel_px = pixel_px,
+                        Some(c) => {
+                            c.pixel_px = pixel_px;
+                            c.clicked_px = clicked_px;
+                        }
                         None => cam.correspondences.push(Correspondence {
                             point,
                             pixel_px,
-                            clicked_px: None,
+                            clicked_px,
                         }),
                     }
                 },
             ),
+            Command::Unsnap { camera, point } => {
+                doc.edit_as("unsnap click", Change::clicks(camera), |p| {
+                    if let Some(c) = p
+                        .cameras
+                        .get_mut(camera)
+                        .and_then(|cam| cam.correspondences.iter_mut().find(|c| c.point == point))
+                    {
+                        snap::unsnap(c);
+                    }
+                });
+            }
             Command::DeleteClick { camera, point } => {
                 doc.edit_as("delete click", Change::clicks(camera), |p| {
                     if let Some(cam) = p.cameras.get_mut(camera) {
@@ -105,6 +130,8 @@ enum ImageSlot {
     Loaded {
         texture: egui::TextureHandle,
         size_px: [usize; 2],
+        /// The pixels, for snapping clicks.
+        rgb: std::sync::Arc<image::RgbImage>,
     },
     Missing(String),
 }
@@ -199,6 +226,7 @@ impl CalibratePanel {
         } else {
             solver.distortion = false;
         }
+        lens_ui(ui, &cameras[self.camera], &mut solver);
         let solver_command =
             (solver != loaded.project.calibration).then_some(Command::SetSolver(solver));
         let cam = &cameras[self.camera];
@@ -211,6 +239,7 @@ impl CalibratePanel {
             }
             None => {}
         }
+        checks_ui(ui, loaded);
         ui.separator();
         ui.label("Choose a point, then click it on the image.");
         let mut command = solver_command.unwrap_or(Command::None);
@@ -227,20 +256,34 @@ impl CalibratePanel {
                     if ui.selectable_label(selected, tp.name.as_str()).clicked() {
                         self.selected_point = (!selected).then(|| tp.name.clone());
                     }
-                    let placed = cam.correspondences.iter().any(|c| c.point == tp.name);
-                    ui.label(if placed { "yes" } else { "" });
+                    let click = cam.correspondences.iter().find(|c| c.point == tp.name);
+                    let placed = click.is_some();
+                    placed_ui(ui, click);
                     let pr = report.and_then(|r| r.points.iter().find(|p| p.point == tp.name));
                     ui.label(pr.map_or_else(String::new, |p| format!("{:.2}", p.residual_px)));
                     ui.label(
                         pr.and_then(|p| p.loo_px)
                             .map_or_else(String::new, |v| format!("{v:.2}")),
                     );
-                    if placed && ui.button("Delete").clicked() {
-                        command = Command::DeleteClick {
-                            camera: self.camera,
-                            point: tp.name.clone(),
-                        };
-                    }
+                    ui.horizontal(|ui| {
+                        if placed && ui.button("Delete").clicked() {
+                            command = Command::DeleteClick {
+                                camera: self.camera,
+                                point: tp.name.clone(),
+                            };
+                        }
+                        if click.is_some_and(snap::is_snapped)
+                            && ui
+                                .button("Unsnap")
+                                .on_hover_text("Put this point back where it was clicked")
+                                .clicked()
+                        {
+                            command = Command::Unsnap {
+                                camera: self.camera,
+                                point: tp.name.clone(),
+                            };
+                        }
+                    });
                     ui.end_row();
                 }
             });
@@ -282,6 +325,10 @@ impl CalibratePanel {
             ImageSlot::Loaded { texture, .. } => Some(texture.id()),
             ImageSlot::Missing(_) => None,
         };
+        let snap_image = match slot {
+            ImageSlot::Loaded { rgb, .. } if loaded.project.calibration.snap => Some(rgb.clone()),
+            _ => None,
+        };
         let (response, painter) = ui.allocate_painter(ui.available_size(), Sense::click_and_drag());
         let canvas = response.rect;
         let image_size = vec2(size_px[0] as f32, size_px[1] as f32);
@@ -289,7 +336,7 @@ impl CalibratePanel {
             self.image_from_screen = fit(canvas, image_size).inverse();
             self.fitted_camera = Some(self.camera);
         }
-        let drag_command = self.drag_click(&response, cam);
+        let drag_command = snapped(self.drag_click(&response, cam), snap_image.as_deref());
         self.zoom_and_pan(ui, &response);
 
         let screen_from_image = self.screen_from_image();
@@ -331,7 +378,12 @@ impl CalibratePanel {
         if drag_command != Command::None {
             return drag_command;
         }
+        let click_command = self.place_click(&response, image_size);
+        snapped(click_command, snap_image.as_deref())
+    }
 
+    /// A left click on the image places the chosen point there.
+    fn place_click(&self, response: &egui::Response, image_size: Vec2) -> Command {
         let Some(point) = &self.selected_point else {
             return Command::None;
         };
@@ -351,6 +403,7 @@ impl CalibratePanel {
             camera: self.camera,
             point: point.clone(),
             pixel_px: [f64::from(in_image.x), f64::from(in_image.y)],
+            clicked_px: None,
         }
     }
 
@@ -416,6 +469,7 @@ impl CalibratePanel {
             camera: self.camera,
             point: point.clone(),
             pixel_px: [f64::from(in_image.x), f64::from(in_image.y)],
+            clicked_px: None,
         }
     }
 
@@ -435,6 +489,16 @@ impl CalibratePanel {
             } else {
                 Color32::YELLOW
             };
+            if snap::is_snapped(c)
+                && let Some(clicked) = c.clicked_px
+            {
+                // Where the click was made: a small grey cross, joined to the snapped point.
+                let made = *screen_from_image * to_pos(DVec2::from(clicked));
+                let grey = Stroke::new(1.5, Color32::from_gray(200));
+                painter.line_segment([made - vec2(3.0, 3.0), made + vec2(3.0, 3.0)], grey);
+                painter.line_segment([made - vec2(3.0, -3.0), made + vec2(3.0, -3.0)], grey);
+                painter.line_segment([made, at], Stroke::new(1.0, Color32::from_gray(200)));
+            }
             painter.circle_stroke(at, MARKER_RADIUS, Stroke::new(2.0, color));
             if let Some(p) = report.and_then(|r| r.points.iter().find(|p| p.point == c.point)) {
                 let clicked = DVec2::from(p.clicked_px);
@@ -484,7 +548,7 @@ fn load_image(
 ) -> ImageSlot {
     match load_camera_image(project_path, cam, CameraImage::Calibration) {
         Ok(Some(rgb)) => {
-            let rgba = image::DynamicImage::ImageRgb8(rgb).to_rgba8();
+            let rgba = image::DynamicImage::ImageRgb8(rgb.clone()).to_rgba8();
             let size_px = [rgba.width() as usize, rgba.height() as usize];
             let color = egui::ColorImage::from_rgba_unmultiplied(size_px, rgba.as_raw());
             let options = egui::TextureOptions {
@@ -494,7 +558,11 @@ fn load_image(
             };
             let name = format!("calibration/{}/{}", project_path.display(), cam.name);
             let texture = ctx.load_texture(name, color, options);
-            ImageSlot::Loaded { texture, size_px }
+            ImageSlot::Loaded {
+                texture,
+                size_px,
+                rgb: std::sync::Arc::new(rgb),
+            }
         }
         Ok(None) => ImageSlot::Missing(format!("Camera '{}' has no calibration image", cam.name)),
         Err(PipelineError::Image { path, message }) => ImageSlot::Missing(format!(

@@ -5,23 +5,27 @@
 use std::path::PathBuf;
 
 use super::jobs::Job;
+use crate::engine::lens;
 use crate::engine::studio::{self, StudioConfig};
 
 /// Bump when the studio's output changes, so old caches are not reused.
-const DEMO_VERSION: u32 = 2;
+const DEMO_VERSION: u32 = 3;
 
 pub fn demo_dir() -> Option<PathBuf> {
     dirs::cache_dir().map(|d| d.join("voxarm").join(format!("demo-v{DEMO_VERSION}")))
 }
 
-/// Renders the default studio scene into `dir`; the result is its project file.
+/// Renders the default studio scene into `dir`, then solves its lenses from the board
+/// pictures and snaps its clicks (what a user does first); the result is its project file.
 pub fn start(dir: PathBuf) -> Job<PathBuf> {
     let title = format!("rendering the studio into {}", dir.display());
     Job::start(title, move |ctx| {
         let progress = |n: usize, of: usize| ctx.progress(n, of);
-        studio::generate(&StudioConfig::default(), &dir, &progress, ctx.cancel_flag())
+        let path = studio::generate(&StudioConfig::default(), &dir, &progress, ctx.cancel_flag())
             .map(|s| s.out_dir.join("project.json"))
-            .map_err(|e| e.to_string())
+            .map_err(|e| e.to_string())?;
+        lens::solve_lenses_and_snap(&path)?;
+        Ok(path)
     })
 }
 

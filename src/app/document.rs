@@ -9,7 +9,9 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use crate::engine::calib::{CalibConfig, CalibError, CalibReport, Correspondence, calibrate};
+use crate::engine::calib::{
+    CalibConfig, CalibError, CalibReport, Correspondence, Intrinsics, calibrate_camera,
+};
 use crate::engine::change::Change;
 use crate::engine::fsutil;
 use crate::engine::project::Project;
@@ -41,6 +43,7 @@ struct SolveInput {
     image_size_px: [u32; 2],
     correspondences: Vec<Correspondence>,
     config: CalibConfig,
+    intrinsics: Option<Intrinsics>,
 }
 
 struct PendingSolve {
@@ -149,6 +152,7 @@ impl Document {
                     image_size_px: cam.image_size_px,
                     correspondences: cam.correspondences.clone(),
                     config,
+                    intrinsics: cam.intrinsics,
                 })
             })
             .collect();
@@ -158,12 +162,13 @@ impl Document {
             let solved: Vec<_> = work
                 .iter()
                 .map(|w| {
-                    calibrate(
+                    calibrate_camera(
                         &w.name,
                         w.image_size_px,
                         &target,
                         &w.correspondences,
                         &w.config,
+                        w.intrinsics.as_ref(),
                     )
                 })
                 .collect();
@@ -202,6 +207,7 @@ impl Document {
                 cam.name == w.name
                     && cam.image_size_px == w.image_size_px
                     && cam.correspondences == w.correspondences
+                    && cam.intrinsics == w.intrinsics
             }) && self.project.calibration == w.config;
             if !current {
                 continue;

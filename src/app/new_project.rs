@@ -136,6 +136,7 @@ impl NewProjectWindow {
                     path: PathBuf::from(r.source.trim()),
                     background: optional(&r.background),
                     calibration: optional(&r.calibration),
+                    board: None,
                 })
                 .collect();
             (cameras, None)

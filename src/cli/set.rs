@@ -302,6 +302,7 @@ mod tests {
             distortion: Default::default(),
             correspondences: Vec::new(),
             images: Default::default(),
+            intrinsics: None,
             silhouette: Default::default(),
         };
         serde_json::from_str(&Project::new("t", vec![camera]).to_json()).unwrap()

@@ -46,7 +46,9 @@ impl Change {
             .filter(|&(i, b)| {
                 resolve_all || {
                     let a = &old.cameras[i];
-                    a.correspondences != b.correspondences || a.image_size_px != b.image_size_px
+                    a.correspondences != b.correspondences
+                        || a.image_size_px != b.image_size_px
+                        || a.intrinsics != b.intrinsics
                 }
             })
             .map(|(i, _)| i)
@@ -161,6 +163,7 @@ mod tests {
             distortion: RadialDistortion::default(),
             correspondences: Vec::new(),
             images: CameraImages::default(),
+            intrinsics: None,
             silhouette: SilhouetteOverrides::default(),
         };
         Project::new("t", vec![camera("front"), camera("side")])

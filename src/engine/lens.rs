@@ -162,3 +162,30 @@ pub fn solve_camera_lens(project: &Project, project_path: &Path, index: usize) -
         result,
     }
 }
+
+/// What the workbench's demo does after rendering, the two steps a user runs first on a new
+/// project (`voxarm intrinsics`, then the snapping of `voxarm calibrate`): every camera with
+/// board pictures gets its lens, every click is snapped; saved atomically. A camera whose
+/// lens cannot be solved keeps none (it is then solved by its method, as before).
+pub fn solve_lenses_and_snap(project_path: &Path) -> Result<Project, String> {
+    let mut project = Project::load(project_path).map_err(|e| e.to_string())?;
+    let solves: Vec<CameraLens> = (0..project.cameras.len())
+        .filter(|&i| project.cameras[i].images.board.is_some())
+        .map(|i| solve_camera_lens(&project, project_path, i))
+        .collect();
+    for solve in solves {
+        if let (Ok(report), Some(cam)) = (
+            &solve.result,
+            project.cameras.iter_mut().find(|c| c.name == solve.camera),
+        ) {
+            cam.intrinsics = Some(report.intrinsics);
+        }
+    }
+    if project.calibration.snap {
+        for cam in &mut project.cameras {
+            super::snap::snap_camera_clicks(cam, project_path).map_err(|e| e.to_string())?;
+        }
+    }
+    project.save(project_path).map_err(|e| e.to_string())?;
+    Ok(project)
+}

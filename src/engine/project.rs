@@ -559,6 +559,7 @@ mod tests {
                     clicked_px: None,
                 }],
                 images: CameraImages::default(),
+                intrinsics: None,
                 silhouette: SilhouetteOverrides::default(),
             }],
         )

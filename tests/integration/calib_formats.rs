@@ -28,6 +28,7 @@ fn camera(name: &str, cam: Option<&Camera>) -> ProjectCamera {
         distortion: cam.map(Camera::distortion).unwrap_or_default(),
         correspondences: Vec::new(),
         images: CameraImages::default(),
+        intrinsics: None,
         silhouette: Default::default(),
     }
 }

@@ -550,6 +550,7 @@ fn a_camera_without_a_matrix_cannot_carve() {
             distortion: RadialDistortion::default(),
             correspondences: Vec::new(),
             images: Default::default(),
+            intrinsics: None,
             silhouette: Default::default(),
         }],
     );

@@ -60,11 +60,22 @@ fn a_project_from_plain_image_folders_calibrates_carves_and_tracks_like_the_demo
     let studio_path = studio_dir.join("project.json");
     let studio_project = Project::load(&studio_path).unwrap();
 
-    // The footage: one folder per camera with its frames, plus a background and a cube shot.
+    // The footage: one folder per camera with its frames, plus a background and a cube shot,
+    // and a folder of chessboard pictures for the lens.
     let mut args: Vec<String> = vec!["new".into(), "--out".into(), s(&dir.join("mine"))];
     for cam in &studio_project.cameras {
         let folder = studio_dir.join("images").join(&cam.name);
+        let boards = dir.join("boards").join(&cam.name);
+        std::fs::create_dir_all(&boards).unwrap();
+        for entry in std::fs::read_dir(&folder).unwrap() {
+            let path = entry.unwrap().path();
+            let name = path.file_name().unwrap().to_str().unwrap().to_string();
+            if name.starts_with("board_") {
+                std::fs::rename(&path, boards.join(name)).unwrap();
+            }
+        }
         args.push(format!("--camera={}={}", cam.name, s(&folder)));
+        args.push(format!("--board={}={}", cam.name, s(&boards)));
         args.push(format!(
             "--background={}={}",
             cam.name,
@@ -108,7 +119,12 @@ fn a_project_from_plain_image_folders_calibrates_carves_and_tracks_like_the_demo
         .map(|c| c.correspondences.len())
         .sum();
     assert_eq!(imported["imported"], clicks);
-    ok(&["calibrate", &s(&mine)]);
+    let lenses = ok(&["intrinsics", &s(&mine)]);
+    assert_eq!(lenses["cameras"].as_array().unwrap().len(), 4, "{lenses}");
+    let solved = ok(&["calibrate", &s(&mine)]);
+    for cam in solved["cameras"].as_array().unwrap() {
+        assert_eq!(cam["method"], "pnp", "{cam}");
+    }
 
     // The voxel space around the person, and the first frame's pose, by script.
     let grid = serde_json::to_string(&studio_project.grid).unwrap();

@@ -11,6 +11,7 @@ mod faults;
 mod fit;
 mod footage;
 mod identifiability;
+mod intrinsics;
 mod middlebury;
 mod real_footage;
 mod save;

@@ -199,7 +199,7 @@ pub fn run(target: &Target, solved: &[Solved]) -> Vec<Check> {
             } else if inside {
                 "the camera centre lies inside the target: the solution is wrong".to_string()
             } else {
-                format!("{behind} clicked points lie behind the camera: the solution is wrong")
+                format!("{behind} clicked points lie behind the camera: a mirrored solution (clicks left-right swapped, or the target's axes mirrored), or clicks given to the wrong camera")
             },
         });
         // World up in the image.
@@ -234,4 +234,91 @@ pub fn run(target: &Target, solved: &[Solved]) -> Vec<Check> {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::camera::RadialDistortion;
+    use crate::engine::studio::rig;
+
+    fn clicks(camera: &Camera, target: &Target) -> Vec<Correspondence> {
+        target
+            .points
+            .iter()
+            .filter_map(|p| {
+                Some(Correspondence {
+                    point: p.name.clone(),
+                    pixel_px: camera.project(p.in_world_cm)?.to_array(),
+                    clicked_px: None,
+                })
+            })
+            .collect()
+    }
+
+    fn failed(checks: &[Check]) -> Vec<(&'static str, Option<String>)> {
+        checks
+            .iter()
+            .filter(|c| !c.ok)
+            .map(|c| (c.check, c.camera.clone()))
+            .collect()
+    }
+
+    #[test]
+    fn true_cameras_pass_and_swapped_names_or_a_mirror_or_a_flipped_camera_are_caught() {
+        let target = Target::cube50();
+        let cams = rig::cameras(4, 640, 480, RadialDistortion::default()).unwrap();
+        let all: Vec<Vec<Correspondence>> = cams.iter().map(|c| clicks(c, &target)).collect();
+        let solved = |cams: &[Camera], all: &[Vec<Correspondence>]| {
+            let s: Vec<Solved> = cams
+                .iter()
+                .zip(all)
+                .map(|(camera, clicks)| Solved { camera, clicks })
+                .collect();
+            run(&target, &s)
+        };
+        let good = solved(&cams, &all);
+        assert!(failed(&good).is_empty(), "{good:?}");
+        assert!(good.iter().any(|c| c.check == "up"));
+
+        // Two points' names exchanged in one camera: its own fit would still be good.
+        let mut swapped = all.clone();
+        let (a, b) = (swapped[2][0].pixel_px, swapped[2][5].pixel_px);
+        swapped[2][0].pixel_px = b;
+        swapped[2][5].pixel_px = a;
+        let f = failed(&solved(&cams, &swapped));
+        assert!(f.contains(&("geometry", None)), "{f:?}");
+        assert!(
+            f.contains(&("agreement", Some(cams[2].name.clone()))),
+            "{f:?}"
+        );
+
+        // A mirrored camera: image x flipped (K's first row negated, then moved back).
+        let m = cams[0].image_from_world();
+        let mut flipped = *m;
+        for c in 0..4 {
+            flipped[(0, c)] = 640.0 * m[(2, c)] - m[(0, c)];
+        }
+        let mirrored = Camera::new("front", [640, 480], flipped).unwrap();
+        let mut rig2 = cams.clone();
+        rig2[0] = mirrored;
+        // (A camera matrix keeps its points in front or its rotation proper, not both.)
+        let f = failed(&solved(&rig2, &all));
+        let front = Some("front".to_string());
+        assert!(
+            f.contains(&("mirror", front.clone())) || f.contains(&("in_front", front.clone())),
+            "{f:?}"
+        );
+
+        // A camera rolled upside down (image rotated 180 degrees).
+        let mut upside = *m;
+        for c in 0..4 {
+            upside[(0, c)] = 640.0 * m[(2, c)] - m[(0, c)];
+            upside[(1, c)] = 480.0 * m[(2, c)] - m[(1, c)];
+        }
+        let mut rig3 = cams.clone();
+        rig3[0] = Camera::new("front", [640, 480], upside).unwrap();
+        let f = failed(&solved(&rig3, &all));
+        assert!(f.contains(&("up", Some("front".into()))), "{f:?}");
+    }
 }

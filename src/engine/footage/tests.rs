@@ -205,6 +205,7 @@ fn bad_specs_are_refused_with_the_reason() {
         path,
         background: None,
         calibration: None,
+        board: None,
     };
     let run = |cameras: Vec<CameraSource>| {
         let spec = NewProject {

@@ -209,6 +209,7 @@ mod tests {
                 clicked_px: None,
             }],
             images: Default::default(),
+            intrinsics: None,
             silhouette: Default::default(),
         };
         Project::new("t", vec![cam("front"), cam("left")])

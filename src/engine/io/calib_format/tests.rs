@@ -34,6 +34,7 @@ fn project_camera(name: &str, size: [u32; 2], camera: Option<&Camera>) -> Projec
         distortion: camera.map(Camera::distortion).unwrap_or_default(),
         correspondences: Vec::new(),
         images: CameraImages::default(),
+        intrinsics: None,
         silhouette: Default::default(),
     }
 }
