@@ -35,7 +35,7 @@ pub struct CameraLens {
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum LensError {
     #[error(
-        "camera '{camera}' has no board pictures; set images.board (a folder, or a pattern such as images/{camera}/board_%03d.png), e.g. with `voxarm new --board {camera}=DIR`"
+        "camera '{camera}' has no board pictures; set images.board (a folder, or a pattern such as images/{camera}/boards/board_%03d.png), e.g. with `voxarm new --board {camera}=DIR`"
     )]
     NoBoardImages { camera: String },
     #[error("camera '{camera}': {message}")]

@@ -128,7 +128,7 @@ pub struct CameraImages {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub frames: Option<String>,
     /// Chessboard pictures for the lens (`voxarm intrinsics`): a printf-style pattern
-    /// numbered from 0 or 1 (`images/front/board_%03d.png`) or a folder (every image in it).
+    /// numbered from 0 or 1 (`images/front/boards/board_%03d.png`) or a folder (every image in it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub board: Option<String>,
     /// The number in the file name of the project's frame 0 (footage numbered from 1 has

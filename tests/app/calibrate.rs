@@ -43,19 +43,20 @@ fn clicking_the_image_places_the_selected_point() {
     );
 
     // Aim at where the current solve puts the corner, through the panel's view transform.
-    let (wanted_px, screen) = {
+    let (wanted_px, screen, projected_px) = {
         let app = harness.state();
         let loaded = app.doc.as_ref().expect("project loaded");
         let report = loaded.calibration[0]
             .as_ref()
             .expect("the studio's clicks solve camera 0");
         let corner = loaded.target.point("corner_000").expect("cube corner");
-        // A few px off the solve's projection, so the old click cannot pass for the new one.
-        let px = report
+        // A few px off the solve's projection, so the old click cannot pass for the new one
+        // (and the snap has somewhere to go).
+        let projected = report
             .camera
             .project(corner.in_world_cm)
-            .expect("the corner is in front of the camera")
-            + glam::DVec2::new(3.25, -2.5);
+            .expect("the corner is in front of the camera");
+        let px = projected + glam::DVec2::new(2.25, -1.75);
         let screen = app.calibrate.screen_from_image() * pos2(px.x as f32, px.y as f32);
         // The view starts fitted into the window.
         assert!(
@@ -66,7 +67,7 @@ fn clicking_the_image_places_the_selected_point() {
         let back = app.calibrate.image_from_screen * screen;
         assert!((f64::from(back.x) - px.x).abs() < PIXEL_TOL_PX);
         assert!((f64::from(back.y) - px.y).abs() < PIXEL_TOL_PX);
-        (px, screen)
+        (px, screen, projected)
     };
     click_at(&mut harness, screen);
     // The solve runs off the UI thread: wait for it to land.
@@ -82,13 +83,14 @@ fn clicking_the_image_places_the_selected_point() {
         .iter()
         .find(|c| c.point == "corner_000")
         .expect("corner_000 has a click");
+    // Kept as made, and snapped onto the marker: near where the solve projects it.
+    let made = click.clicked_px.expect("the click as made is kept");
+    assert!((made[0] - wanted_px.x).abs() < PIXEL_TOL_PX, "{click:?}");
+    assert!((made[1] - wanted_px.y).abs() < PIXEL_TOL_PX, "{click:?}");
+    let snapped_off = (glam::DVec2::from(click.pixel_px) - projected_px).length();
     assert!(
-        (click.pixel_px[0] - wanted_px.x).abs() < PIXEL_TOL_PX,
-        "{click:?}"
-    );
-    assert!(
-        (click.pixel_px[1] - wanted_px.y).abs() < PIXEL_TOL_PX,
-        "{click:?}"
+        snapped_off < 1.5,
+        "snapped {snapped_off} px from the marker: {click:?}"
     );
     assert_eq!(
         cam.correspondences
@@ -106,6 +108,18 @@ fn clicking_the_image_places_the_selected_point() {
         .find(|p| p.point == "corner_000")
         .expect("corner_000 in the report");
     assert_eq!(p.clicked_px, click.pixel_px);
+
+    // Unsnap puts it back where it was clicked (one undoable edit).
+    harness.get_by_label("Unsnap").click();
+    harness.run();
+    let app = harness.state();
+    let cam = &app.doc.as_ref().expect("loaded").project.cameras[0];
+    let click = cam
+        .correspondences
+        .iter()
+        .find(|c| c.point == "corner_000")
+        .expect("still clicked");
+    assert_eq!(Some(click.pixel_px), click.clicked_px, "{click:?}");
 }
 
 #[test]

@@ -65,15 +65,7 @@ fn a_project_from_plain_image_folders_calibrates_carves_and_tracks_like_the_demo
     let mut args: Vec<String> = vec!["new".into(), "--out".into(), s(&dir.join("mine"))];
     for cam in &studio_project.cameras {
         let folder = studio_dir.join("images").join(&cam.name);
-        let boards = dir.join("boards").join(&cam.name);
-        std::fs::create_dir_all(&boards).unwrap();
-        for entry in std::fs::read_dir(&folder).unwrap() {
-            let path = entry.unwrap().path();
-            let name = path.file_name().unwrap().to_str().unwrap().to_string();
-            if name.starts_with("board_") {
-                std::fs::rename(&path, boards.join(name)).unwrap();
-            }
-        }
+        let boards = folder.join("boards");
         args.push(format!("--camera={}={}", cam.name, s(&folder)));
         args.push(format!("--board={}={}", cam.name, s(&boards)));
         args.push(format!(

@@ -133,7 +133,7 @@ fn board_pictures_without_a_board_or_of_another_size_are_named_and_too_few_is_an
     let project = dir.join("project.json");
     let boards = dir.join("front_boards");
     std::fs::create_dir_all(&boards).unwrap();
-    let front = dir.join("images/front");
+    let front = dir.join("images/front/boards");
     // Two real boards, the empty room (no board) and a picture of another size.
     for k in 0..2 {
         std::fs::copy(
@@ -142,7 +142,11 @@ fn board_pictures_without_a_board_or_of_another_size_are_named_and_too_few_is_an
         )
         .unwrap();
     }
-    std::fs::copy(front.join("background.png"), boards.join("empty_room.png")).unwrap();
+    std::fs::copy(
+        dir.join("images/front/background.png"),
+        boards.join("empty_room.png"),
+    )
+    .unwrap();
     image::RgbImage::new(320, 240)
         .save(boards.join("small.png"))
         .unwrap();

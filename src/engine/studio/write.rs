@@ -43,12 +43,14 @@ pub fn frame_pattern(camera: &Camera) -> String {
     format!("images/{}/frame_%06d.png", camera.name)
 }
 
+/// The board pictures have a folder of their own, so that a camera's folder holds one
+/// numbered series (its frames) for `voxarm new`, and `--board NAME=DIR` can name them.
 pub fn board_pattern(camera: &Camera) -> String {
-    format!("images/{}/board_%03d.png", camera.name)
+    format!("images/{}/boards/board_%03d.png", camera.name)
 }
 
 pub fn board_rel(camera: &Camera, view: usize) -> PathBuf {
-    image_rel(camera, &format!("board_{view:03}"))
+    image_rel(camera, &format!("boards/board_{view:03}"))
 }
 
 pub fn frame_rel(camera: &Camera, frame: usize) -> PathBuf {
@@ -57,7 +59,7 @@ pub fn frame_rel(camera: &Camera, frame: usize) -> PathBuf {
 
 pub fn prepare_dirs(out_dir: &Path, cameras: &[Camera]) -> Result<(), StudioError> {
     for cam in cameras {
-        let dir = out_dir.join("images").join(&cam.name);
+        let dir = out_dir.join("images").join(&cam.name).join("boards");
         fs::create_dir_all(&dir).map_err(|e| write_err(&dir, e))?;
     }
     Ok(())
