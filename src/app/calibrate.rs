@@ -584,8 +584,11 @@ fn fit(canvas: Rect, image_size: Vec2) -> TSTransform {
 
 fn summary_ui(ui: &mut egui::Ui, r: &CalibReport) {
     ui.label(format!(
-        "RMS {:.3} px · max {:.3} px · condition {:.3e}",
-        r.rms_px, r.max_px, r.condition
+        "Solved by {} · RMS {:.3} px · max {:.3} px · condition {:.3e}",
+        r.method.name(),
+        r.rms_px,
+        r.max_px,
+        r.condition
     ));
     if let Some(s) = r.center_sigma_cm {
         ui.label(format!("Camera centre uncertainty ±{s:.2} cm"));

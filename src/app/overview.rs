@@ -238,13 +238,15 @@ pub fn ui(ui: &mut egui::Ui, ctx: &PanelContext, track: &TrackPanel) -> Option<P
 fn cameras_ui(ui: &mut egui::Ui, doc: &Document) {
     egui::Grid::new("cameras")
         .striped(true)
-        .num_columns(7)
+        .num_columns(9)
         .show(ui, |ui| {
             for h in [
                 "Camera",
                 "Image",
                 "Clicks",
                 "Stored matrix",
+                "Lens",
+                "Solved by",
                 "RMS (px)",
                 "Max (px)",
                 "Centre (cm)",
@@ -261,6 +263,11 @@ fn cameras_ui(ui: &mut egui::Ui, doc: &Document) {
                 } else {
                     "not yet"
                 });
+                ui.label(cam.intrinsics.as_ref().map_or_else(
+                    || "-".to_string(),
+                    |k| format!("{} boards, {:.2} px", k.images, k.rms_px),
+                ));
+                ui.label(solve.as_ref().map_or("-", |r| r.method.name()));
                 match solve {
                     Ok(r) => {
                         let c = r.camera.center_in_world();

@@ -111,6 +111,9 @@ pub fn checks_ui(ui: &mut egui::Ui, loaded: &LoadedProject) {
             .camera
             .as_deref()
             .map_or_else(String::new, |n| format!("{n}: "));
-        ui.colored_label(ui.visuals().warn_fg_color, format!("⚠ {who}{}", c.message));
+        ui.colored_label(
+            ui.visuals().warn_fg_color,
+            format!("Check failed: {who}{}", c.message),
+        );
     }
 }
