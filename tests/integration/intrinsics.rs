@@ -120,8 +120,8 @@ fn seed_7_through_the_board_route_and_the_dlt_route_stays_within_its_reported_un
         assert!(err <= 3.0 * sigma, "{cam}");
     }
     let worst = board_then_pnp(&dir);
-    // The target is 1 cm; measured 1.1 cm on this seed (the left-front camera: its board
-    // solve puts the principal point 1 px off, which moves the centre 0.4 cm sideways).
+    // The target is 1 cm; measured 1.09 cm on this seed (the left-front camera: its board
+    // solve puts the principal point 1 px and the focal length 1.3 px off).
     println!("seed 7: the worst camera centre is {worst:.2} cm off (target 1 cm)");
     assert!(worst <= 1.5, "{worst}");
     std::fs::remove_dir_all(&dir).unwrap();

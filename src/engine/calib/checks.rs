@@ -67,14 +67,7 @@ pub fn triangulate(views: &[(&Camera, DVec2)]) -> Option<DVec3> {
             a[(2 * i + 1, c)] = undistorted.y * m[(2, c)] - m[(1, c)];
         }
     }
-    let svd = a.svd(false, true);
-    let v_t = svd.v_t?;
-    let (k, _) = svd
-        .singular_values
-        .iter()
-        .enumerate()
-        .min_by(|x, y| x.1.total_cmp(y.1))?;
-    let x = v_t.row(k);
+    let x = super::intrinsics::smallest_singular_vector(a)?;
     (x[3].abs() > 1e-12).then(|| DVec3::new(x[0] / x[3], x[1] / x[3], x[2] / x[3]))
 }
 

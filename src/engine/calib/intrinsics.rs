@@ -333,7 +333,7 @@ pub fn homography(board: &[DVec2], pixels: &[DVec2]) -> Option<Matrix3<f64>> {
 }
 
 /// The right singular vector of the smallest singular value.
-fn smallest_singular_vector(a: DMatrix<f64>) -> Option<DVector<f64>> {
+pub(super) fn smallest_singular_vector(a: DMatrix<f64>) -> Option<DVector<f64>> {
     let svd = a.svd(false, true);
     let v_t = svd.v_t?;
     let (smallest, _) = svd

@@ -41,7 +41,7 @@ pub fn place(
         .ok()?
         .with_distortion(lens.distortion());
     let free = pose_only(lens);
-    let camera = refine::refine(&start, world, pixels, free)?;
+    let camera = refine::refine_robust(&start, world, pixels, free)?;
     Some((camera, condition))
 }
 

@@ -30,6 +30,8 @@ struct Model<'a> {
     world: &'a [DVec3],
     pixels: &'a [DVec2],
     free: Free,
+    /// Per point, the square root of its weight (1 for all but the robust rounds).
+    root_weights: Vec<f64>,
 }
 
 impl Model<'_> {
@@ -62,8 +64,9 @@ impl Model<'_> {
             if depth <= 0.0 || !proj.is_finite() {
                 return None;
             }
-            r[2 * i] = proj.x - px.x;
-            r[2 * i + 1] = proj.y - px.y;
+            let w = self.root_weights[i];
+            r[2 * i] = (proj.x - px.x) * w;
+            r[2 * i + 1] = (proj.y - px.y) * w;
         }
         Some(r)
     }
@@ -81,6 +84,7 @@ pub fn refine(initial: &Camera, world: &[DVec3], pixels: &[DVec2], free: Free) -
         world,
         pixels,
         free,
+        root_weights: vec![1.0; world.len()],
     };
     let p = lm::minimise(
         parameters(initial, free),
@@ -88,6 +92,64 @@ pub fn refine(initial: &Camera, world: &[DVec3], pixels: &[DVec2], free: Free) -
         |p| model.jacobian(p),
     )?;
     model.camera(&p)
+}
+
+/// Rounds of re-weighting in [`refine_robust`], and Huber's threshold in robust standard
+/// deviations (1.4826 x the median residual).
+const ROBUST_ROUNDS: usize = 3;
+const HUBER_K: f64 = 2.0;
+/// The robust scale never drops below this (px): exact clicks would make every point an outlier.
+const MIN_ROBUST_SCALE_PX: f64 = 0.05;
+
+/// [`refine`], then re-weighted rounds (Huber): a click far off the others' consensus (a
+/// marker half hidden by a rod, snapped off its centre) counts less instead of pulling the
+/// camera.
+pub fn refine_robust(
+    initial: &Camera,
+    world: &[DVec3],
+    pixels: &[DVec2],
+    free: Free,
+) -> Option<Camera> {
+    let mut camera = refine(initial, world, pixels, free)?;
+    for _ in 0..ROBUST_ROUNDS {
+        let errors: Vec<f64> = world
+            .iter()
+            .zip(pixels)
+            .map(|(w, px)| {
+                camera
+                    .project(*w)
+                    .map_or(f64::INFINITY, |p| (p - *px).length())
+            })
+            .collect();
+        let mut sorted = errors.clone();
+        sorted.sort_by(f64::total_cmp);
+        let scale = (1.4826 * sorted[sorted.len() / 2]).max(MIN_ROBUST_SCALE_PX);
+        let root_weights = errors
+            .iter()
+            .map(|&e| {
+                if e <= HUBER_K * scale {
+                    1.0
+                } else {
+                    (HUBER_K * scale / e).sqrt()
+                }
+            })
+            .collect();
+        let model = Model {
+            name: &initial.name,
+            size: initial.image_size_px,
+            world,
+            pixels,
+            free,
+            root_weights,
+        };
+        let p = lm::minimise(
+            parameters(&camera, free),
+            |p| model.residuals(p),
+            |p| model.jacobian(p),
+        )?;
+        camera = model.camera(&p)?;
+    }
+    Some(camera)
 }
 
 /// The parameter vector of a camera (see the module docs).
@@ -125,6 +187,7 @@ pub fn center_sigma_cm(
         world,
         pixels,
         free,
+        root_weights: vec![1.0; world.len()],
     };
     let p = parameters(camera, free);
     let dof = (2 * world.len()).checked_sub(p.len()).filter(|&d| d > 0)?;
