@@ -22,6 +22,7 @@ pub enum Slot {
     Source(usize),
     Background(usize),
     Calibration(usize),
+    Board(usize),
     QuadSource,
     QuadBackground,
     QuadCalibration,

@@ -23,6 +23,8 @@ pub struct CameraRow {
     pub source: String,
     pub background: String,
     pub calibration: String,
+    /// A folder of chessboard pictures for the lens (`voxarm intrinsics`).
+    pub board: String,
 }
 
 enum Preview {
@@ -136,7 +138,7 @@ impl NewProjectWindow {
                     path: PathBuf::from(r.source.trim()),
                     background: optional(&r.background),
                     calibration: optional(&r.calibration),
-                    board: None,
+                    board: optional(&r.board),
                 })
                 .collect();
             (cameras, None)
@@ -225,6 +227,7 @@ impl NewProjectWindow {
             Slot::Source(i) => &mut self.rows[i].source,
             Slot::Background(i) => &mut self.rows[i].background,
             Slot::Calibration(i) => &mut self.rows[i].calibration,
+            Slot::Board(i) => &mut self.rows[i].board,
             Slot::QuadSource => &mut self.quad_source,
             Slot::QuadBackground => &mut self.quad_background,
             Slot::QuadCalibration => &mut self.quad_calibration,
@@ -334,6 +337,16 @@ impl NewProjectWindow {
                             "calibration image (optional)",
                             false,
                             true,
+                        );
+                    });
+                    ui.horizontal(|ui| {
+                        ui.add_space(78.0);
+                        self.path_ui(
+                            ui,
+                            Slot::Board(i),
+                            "chessboard pictures folder (optional, for the lens)",
+                            true,
+                            false,
                         );
                     });
                 });

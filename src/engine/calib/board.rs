@@ -52,13 +52,25 @@ const WINDOW_HALF_PX: (u32, u32) = (2, 7);
 /// A refinement that moves a detected corner farther than this is not trusted.
 const MAX_REFINE_SHIFT_PX: f64 = 1.5;
 
-/// Finds a chessboard in a grey image: its labelled corners, or `None` when no board (or
-/// one larger than `spec`, a mislabelled grid) is found.
-pub fn find_chessboard(gray: &GrayImage, spec: &BoardSpec) -> Option<Vec<BoardCorner>> {
+/// Why no board was taken from a picture.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum BoardMiss {
+    #[error("no chessboard found")]
+    NotFound,
+    #[error(
+        "a grid of {found:?} inner corners, larger than calibration.board's {expected:?}; set calibration.board.inner_corners to the printed board"
+    )]
+    Larger { found: [u32; 2], expected: [u32; 2] },
+}
+
+/// Finds a chessboard in a grey image: its labelled corners, or why not (none found, or one
+/// larger than `spec`: a mislabelled grid or another board).
+pub fn find_chessboard(gray: &GrayImage, spec: &BoardSpec) -> Result<Vec<BoardCorner>, BoardMiss> {
     use calib_targets::{chessboard::ChessboardParams, detect};
     let chess = detect::default_chess_config();
     let detection =
-        detect::detect_chessboard_best(gray, &chess, &ChessboardParams::sweep_default()).ok()?;
+        detect::detect_chessboard_best(gray, &chess, &ChessboardParams::sweep_default())
+            .map_err(|_| BoardMiss::NotFound)?;
     let cell_px = f64::from(detection.cell_size.unwrap_or(10.0));
     let half =
         ((cell_px * WINDOW_PER_CELL).round() as u32).clamp(WINDOW_HALF_PX.0, WINDOW_HALF_PX.1);
@@ -95,6 +107,14 @@ pub fn find_chessboard(gray: &GrayImage, spec: &BoardSpec) -> Option<Vec<BoardCo
         spec.inner_corners[0].max(spec.inner_corners[1]),
         spec.inner_corners[0].min(spec.inner_corners[1]),
     );
-    let fits = a.max(b) <= big && a.min(b) <= small;
-    (fits && !corners.is_empty()).then_some(corners)
+    if corners.is_empty() {
+        return Err(BoardMiss::NotFound);
+    }
+    if a.max(b) > big || a.min(b) > small {
+        return Err(BoardMiss::Larger {
+            found: [a, b],
+            expected: spec.inner_corners,
+        });
+    }
+    Ok(corners)
 }

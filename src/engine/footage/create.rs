@@ -180,6 +180,17 @@ pub fn create(
         quad_cameras(quad, &footage.cameras[0], footage.first, project_path)?
     } else {
         let mut cameras = Vec::new();
+        for cam in &spec.cameras {
+            if let Some(board) = &cam.board
+                && !board.is_dir()
+            {
+                return Err(spec_err(format!(
+                    "camera '{}': the board pictures {} are not a folder; give the folder of its chessboard pictures",
+                    cam.name,
+                    board.display()
+                )));
+            }
+        }
         for (cam, frames) in spec.cameras.iter().zip(&footage.cameras) {
             let still = |what, p: &Option<PathBuf>| {
                 p.as_deref()
