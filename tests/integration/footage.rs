@@ -205,6 +205,14 @@ fn footage_mistakes_are_named_by_file() {
     image::RgbImage::new(8, 6)
         .save(a.join("f_003.png"))
         .unwrap();
+    // Board pictures must be a folder (of chessboard pictures).
+    let board = format!("--board=a={}", s(&a.join("f_000.png")));
+    let (code, err) = voxarm(&["new", "--out", &out, &cam_a, &cam_b, &board]);
+    assert_eq!(code, 1);
+    assert!(
+        err["error"].as_str().unwrap().contains("not a folder"),
+        "{err}"
+    );
     let made = ok(&["new", "--out", &out, &cam_a, &cam_b]);
     assert_eq!(made["frames"], 5);
     let (code, err) = voxarm(&["new", "--out", &out, &cam_a, &cam_b]);
