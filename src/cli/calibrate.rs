@@ -155,6 +155,24 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
             .map_or_else(String::new, |n| format!("{n}: "));
         let _ = writeln!(text, "WARNING ({}): {who}{}", c.check, c.message);
     }
+    // Cameras solved from their clicks alone whose centre is poorly fixed: say how to fix it.
+    let loose: Vec<&str> = cameras_json
+        .iter()
+        .filter(|c| {
+            c["method"] != "pnp"
+                && c["center_sigma_cm"]
+                    .as_f64()
+                    .is_some_and(|s| s > LOOSE_CENTRE_CM)
+        })
+        .filter_map(|c| c["name"].as_str())
+        .collect();
+    if !loose.is_empty() {
+        let _ = writeln!(
+            text,
+            "tip: {} may sit more than {LOOSE_CENTRE_CM} cm off along the view (see each centre's +-); film a chessboard with each camera and run `voxarm intrinsics` to place them by PnP",
+            loose.join(", ")
+        );
+    }
     let passed = checks.iter().filter(|c| c.ok).count();
     let _ = writeln!(
         text,
@@ -182,6 +200,9 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         exit_code: i32::from(failures > 0) * 2,
     })
 }
+
+/// A centre uncertainty above this (cm) gets the board tip.
+const LOOSE_CENTRE_CM: f64 = 1.0;
 
 /// Points per axis of the lattice on which solved and true cameras are compared.
 const VOLUME_LATTICE_STEPS: usize = 9;
