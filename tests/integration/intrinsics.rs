@@ -195,3 +195,44 @@ fn board_pictures_without_a_board_or_of_another_size_are_named_and_too_few_is_an
     assert_eq!(code, Some(1), "{out}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_workbench_demo_step_solves_every_lens_snaps_every_click_and_places_by_pnp() {
+    let dir = render("demo-step", 2);
+    let path = dir.join("project.json");
+    let mut project = voxarm::engine::lens::solve_lenses_and_snap(&path).unwrap();
+    assert_eq!(Project::load(&path).unwrap(), project, "saved as returned");
+    for cam in &project.cameras {
+        let lens = cam.intrinsics.expect("a lens from the board pictures");
+        assert!(
+            lens.images == 16 && lens.rms_px < 0.15,
+            "{}: {lens:?}",
+            cam.name
+        );
+        assert!(
+            cam.correspondences.iter().all(|c| c.clicked_px.is_some()),
+            "{}: every click looked at",
+            cam.name
+        );
+        assert!(
+            cam.correspondences
+                .iter()
+                .filter(|c| voxarm::engine::snap::is_snapped(c))
+                .count()
+                >= 12,
+            "{}",
+            cam.name
+        );
+    }
+    let target = project.load_target(&path).unwrap();
+    let config = project.calibration;
+    for report in project.solve_cameras(&target, &config) {
+        assert_eq!(report.unwrap().method, voxarm::engine::calib::Method::Pnp);
+    }
+    // Run again: nothing is snapped twice.
+    let again = voxarm::engine::lens::solve_lenses_and_snap(&path).unwrap();
+    for (a, b) in again.cameras.iter().zip(&project.cameras) {
+        assert_eq!(a.correspondences, b.correspondences);
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
