@@ -13,11 +13,16 @@ use super::calib_formats::voxarm;
 use voxarm::engine::studio::{self, StudioConfig};
 
 fn render(name: &str, seed: u64) -> PathBuf {
+    render_with(name, seed, 0.0)
+}
+
+fn render_with(name: &str, seed: u64, k1: f64) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("voxarm-test-lens-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let config = StudioConfig {
         frames: 1,
         seed,
+        k1,
         ..StudioConfig::default()
     };
     studio::generate(&config, &dir, &|_, _| {}, &AtomicBool::new(false)).unwrap();
@@ -120,10 +125,25 @@ fn seed_7_through_the_board_route_and_the_dlt_route_stays_within_its_reported_un
         assert!(err <= 3.0 * sigma, "{cam}");
     }
     let worst = board_then_pnp(&dir);
-    // The target is 1 cm; measured 1.09 cm on this seed (the left-front camera: its board
-    // solve puts the principal point 1 px and the focal length 1.3 px off).
     println!("seed 7: the worst camera centre is {worst:.2} cm off (target 1 cm)");
-    assert!(worst <= 1.5, "{worst}");
+    assert!(worst <= 1.0, "{worst}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_distorting_lens_is_measured_from_the_boards_and_the_cameras_still_land_within_a_centimetre() {
+    let dir = render_with("k1", 1, -0.1);
+    let (code, lens) = voxarm(&["intrinsics", s(&dir.join("project.json"))]);
+    assert_eq!(code, Some(0), "{lens}");
+    for cam in cameras(&lens) {
+        let k1 = cam["k1"].as_f64().unwrap();
+        println!("{}: k1 {k1:.4} (true -0.1)", cam["name"]);
+        assert!((k1 + 0.1).abs() < 0.01, "{cam}");
+    }
+    // The whole route (solving the lenses again is harmless).
+    let worst = board_then_pnp(&dir);
+    println!("k1 -0.1: the worst camera centre is {worst:.2} cm off (target 1 cm)");
+    assert!(worst <= 1.0, "{worst}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

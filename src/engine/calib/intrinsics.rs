@@ -1,7 +1,8 @@
 //! A camera's lens from images of a flat board (Zhang 2000): one homography per image, the
 //! closed-form K from the homographies' orthogonality constraints (zero skew), each image's
 //! board pose from K, then Levenberg-Marquardt on the corners' reprojection error over
-//! `fx, fy, cx, cy, k1, k2` and every image's pose.
+//! `fx, fy, cx, cy` and every image's pose, then again with `k1, k2` free; the distortion is
+//! kept only when it explains the corners significantly better ([`DISTORTION_EVIDENCE`]).
 //!
 //! Why a board: from a 50 cm cube 3.5 m away, a per-camera DLT cannot tell a camera that
 //! slid along its view from one with a matching focal length; a board filling the image at
@@ -21,6 +22,12 @@ use crate::engine::camera::RadialDistortion;
 pub const MIN_BOARD_IMAGES: usize = 3;
 /// Fewer corners than this in an image do not fix its homography well; the image is skipped.
 pub const MIN_BOARD_CORNERS: usize = 12;
+/// k1 and k2 are kept when freeing them lowers the corners' squared error by more than this
+/// many noise variances. Two free parameters lower it by about 2 on pure noise (chi-square
+/// with 2 degrees of freedom); 14 is its 0.1 % tail: a lens whose distortion moves the
+/// picture's edge by a tenth of a pixel passes easily, noise fitted as distortion (which
+/// trades with the focal length and shifts the camera along its view) does not.
+pub const DISTORTION_EVIDENCE: f64 = 14.0;
 
 /// A camera's lens: pinhole K (square pixels not assumed, zero skew) and radial distortion.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -38,6 +45,11 @@ pub struct Intrinsics {
     pub rms_px: f64,
     /// Board images the solve used.
     pub images: usize,
+}
+
+/// Whether a lens solve kept the radial distortion (see [`DISTORTION_EVIDENCE`]).
+pub fn distortion_kept(lens: &Intrinsics) -> bool {
+    !lens.distortion().is_zero()
 }
 
 impl Intrinsics {
@@ -165,12 +177,36 @@ pub fn solve_intrinsics(
         plane: &plane,
     };
     let rows = problem.rows();
-    let p = lm::minimise(
-        DVector::from_vec(start),
-        |p| problem.residuals(p),
-        |p| problem.jacobian(p, rows),
-    )
-    .ok_or_else(|| degenerate("the start has a board behind the camera"))?;
+    // The pinhole first (k1 = k2 = 0 held: their Jacobian columns zeroed), then with the lens
+    // distortion free from there; the distortion is kept only when it explains the corners
+    // significantly better (see [`DISTORTION_EVIDENCE`]).
+    let solve = |start: DVector<f64>, distortion: bool| {
+        lm::minimise(
+            start,
+            |p| problem.residuals(p),
+            |p| {
+                problem.jacobian(p, rows).map(|mut j| {
+                    if !distortion {
+                        j.column_mut(4).fill(0.0);
+                        j.column_mut(5).fill(0.0);
+                    }
+                    j
+                })
+            },
+        )
+    };
+    let pinhole = solve(DVector::from_vec(start), false)
+        .ok_or_else(|| degenerate("the start has a board behind the camera"))?;
+    let cost = |p: &DVector<f64>| problem.residuals(p).map(|r| r.norm_squared());
+    let pinhole_cost = cost(&pinhole).ok_or_else(|| degenerate("a board behind the camera"))?;
+    let with_lens = solve(pinhole.clone(), true);
+    let lens_cost = with_lens.as_ref().and_then(|p| cost(p));
+    // Noise variance per residual from the richer model.
+    let dof = rows.saturating_sub(pinhole.len()).max(1) as f64;
+    let p = match (with_lens, lens_cost) {
+        (Some(p), Some(c)) if pinhole_cost - c > DISTORTION_EVIDENCE * (c / dof) => p,
+        _ => pinhole,
+    };
     let lens = lens_of(&p, 0.0, usable.len());
     if !(lens.fx > 0.0 && lens.fy > 0.0 && lens.fx.is_finite() && lens.fy.is_finite()) {
         return Err(degenerate("the focal length came out negative"));
@@ -454,7 +490,7 @@ mod tests {
     }
 
     #[test]
-    fn recovers_a_known_lens_and_refuses_too_few_images() {
+    fn recovers_a_known_lens_keeps_distortion_only_when_there_is_some_and_refuses_too_few_images() {
         let truth = Intrinsics {
             fx: 812.0,
             fy: 806.0,
@@ -474,10 +510,24 @@ mod tests {
             (got.cx - truth.cx).abs() < 2.0 && (got.cy - truth.cy).abs() < 2.0,
             "{got:?}"
         );
-        assert!((got.k1 - truth.k1).abs() < 0.02, "{got:?}");
+        assert!(
+            distortion_kept(&got) && (got.k1 - truth.k1).abs() < 0.02,
+            "{got:?}"
+        );
         // Uniform noise of +-0.2 px: 0.115 px RMS per axis, 0.16 px per corner.
         assert!(got.rms_px < 0.25 && got.rms_px > 0.05, "{got:?}");
         assert_eq!(report.views.len(), 12);
+        // A pinhole lens: the distortion is not kept (it would only fit the noise).
+        let pinhole = Intrinsics {
+            k1: 0.0,
+            k2: 0.0,
+            ..truth
+        };
+        let got = solve_intrinsics("front", [640, 480], &synthetic_views(&pinhole, 0.2), 4.0)
+            .unwrap()
+            .intrinsics;
+        assert!(!distortion_kept(&got), "{got:?}");
+        assert!((got.fx - truth.fx).abs() < 2.0, "{got:?}");
         let err = solve_intrinsics("front", [640, 480], &views[..2], 4.0).unwrap_err();
         assert!(
             matches!(err, IntrinsicsError::TooFewBoards { got: 2, .. }),
