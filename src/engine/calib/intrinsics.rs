@@ -200,7 +200,7 @@ pub fn solve_intrinsics(
     let cost = |p: &DVector<f64>| problem.residuals(p).map(|r| r.norm_squared());
     let pinhole_cost = cost(&pinhole).ok_or_else(|| degenerate("a board behind the camera"))?;
     let with_lens = solve(pinhole.clone(), true);
-    let lens_cost = with_lens.as_ref().and_then(|p| cost(p));
+    let lens_cost = with_lens.as_ref().and_then(cost);
     // Noise variance per residual from the richer model.
     let dof = rows.saturating_sub(pinhole.len()).max(1) as f64;
     let p = match (with_lens, lens_cost) {

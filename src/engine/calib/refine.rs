@@ -74,6 +74,16 @@ impl Model<'_> {
     fn jacobian(&self, p: &DVector<f64>) -> Option<DMatrix<f64>> {
         lm::numeric_jacobian(p, 2 * self.world.len(), |q| self.residuals(q))
     }
+
+    /// The camera this model's least squares lead to from `start`.
+    fn solve(&self, start: &Camera) -> Option<Camera> {
+        let p = lm::minimise(
+            parameters(start, self.free),
+            |p| self.residuals(p),
+            |p| self.jacobian(p),
+        )?;
+        self.camera(&p)
+    }
 }
 
 /// Refines `initial` on the pixel reprojection error, moving what `free` allows.
@@ -86,12 +96,7 @@ pub fn refine(initial: &Camera, world: &[DVec3], pixels: &[DVec2], free: Free) -
         free,
         root_weights: vec![1.0; world.len()],
     };
-    let p = lm::minimise(
-        parameters(initial, free),
-        |p| model.residuals(p),
-        |p| model.jacobian(p),
-    )?;
-    model.camera(&p)
+    model.solve(initial)
 }
 
 /// Rounds of re-weighting in [`refine_robust`], and Huber's threshold in robust standard
@@ -142,12 +147,7 @@ pub fn refine_robust(
             free,
             root_weights,
         };
-        let p = lm::minimise(
-            parameters(&camera, free),
-            |p| model.residuals(p),
-            |p| model.jacobian(p),
-        )?;
-        camera = model.camera(&p)?;
+        camera = model.solve(&camera)?;
     }
     Some(camera)
 }
