@@ -349,8 +349,8 @@ impl Problem<'_> {
 
 /// The homography from board-plane coordinates to pixels (Hartley-normalised DLT).
 pub fn homography(board: &[DVec2], pixels: &[DVec2]) -> Option<Matrix3<f64>> {
-    let t_board = super::similarity_2d(board);
-    let t_image = super::similarity_2d(pixels);
+    let t_board = super::linear::similarity_2d(board);
+    let t_image = super::linear::similarity_2d(pixels);
     let mut a = DMatrix::<f64>::zeros(2 * board.len(), 9);
     for (i, (b, p)) in board.iter().zip(pixels).enumerate() {
         let bn = t_board * Vector3::new(b.x, b.y, 1.0);

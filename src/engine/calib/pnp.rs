@@ -23,7 +23,7 @@ pub fn place(
     pixels: &[DVec2],
 ) -> Option<(Camera, f64)> {
     let normalised: Vec<DVec2> = pixels.iter().map(|p| lens.normalised(*p)).collect();
-    let (m, condition) = super::solve_dlt(world, &normalised)?;
+    let (m, condition) = super::linear::solve_dlt(world, &normalised)?;
     let m: Matrix3x4<f64> = if m.fixed_view::<3, 3>(0, 0).determinant() < 0.0 {
         -m
     } else {
