@@ -34,7 +34,19 @@ struct Model<'a> {
     root_weights: Vec<f64>,
 }
 
-impl Model<'_> {
+impl<'a> Model<'a> {
+    /// The model of `camera`'s clicks, every point weighted 1.
+    fn new(camera: &'a Camera, world: &'a [DVec3], pixels: &'a [DVec2], free: Free) -> Self {
+        Self {
+            name: &camera.name,
+            size: camera.image_size_px,
+            world,
+            pixels,
+            free,
+            root_weights: vec![1.0; world.len()],
+        }
+    }
+
     fn camera(&self, p: &DVector<f64>) -> Option<Camera> {
         let (k, pose, distortion) = match self.free {
             Free::All { distortion } => (
@@ -88,15 +100,7 @@ impl Model<'_> {
 
 /// Refines `initial` on the pixel reprojection error, moving what `free` allows.
 pub fn refine(initial: &Camera, world: &[DVec3], pixels: &[DVec2], free: Free) -> Option<Camera> {
-    let model = Model {
-        name: &initial.name,
-        size: initial.image_size_px,
-        world,
-        pixels,
-        free,
-        root_weights: vec![1.0; world.len()],
-    };
-    model.solve(initial)
+    Model::new(initial, world, pixels, free).solve(initial)
 }
 
 /// Rounds of re-weighting in [`refine_robust`], and Huber's threshold in robust standard
@@ -140,12 +144,8 @@ pub fn refine_robust(
             })
             .collect();
         let model = Model {
-            name: &initial.name,
-            size: initial.image_size_px,
-            world,
-            pixels,
-            free,
             root_weights,
+            ..Model::new(initial, world, pixels, free)
         };
         camera = model.solve(&camera)?;
     }
@@ -181,14 +181,7 @@ pub fn center_sigma_cm(
     pixels: &[DVec2],
     free: Free,
 ) -> Option<f64> {
-    let model = Model {
-        name: &camera.name,
-        size: camera.image_size_px,
-        world,
-        pixels,
-        free,
-        root_weights: vec![1.0; world.len()],
-    };
+    let model = Model::new(camera, world, pixels, free);
     let p = parameters(camera, free);
     let dof = (2 * world.len()).checked_sub(p.len()).filter(|&d| d > 0)?;
     let r = model.residuals(&p)?;
