@@ -60,6 +60,8 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     let mut cameras_json = Vec::new();
     let mut text = String::new();
     let mut failures = 0;
+    // Cameras solved from their clicks alone whose centre is poorly fixed (the board tip).
+    let mut loose = Vec::new();
     let mut snaps = Vec::new();
     for cam in &mut project.cameras {
         let summary = if config.snap && !args.no_snap {
@@ -99,6 +101,10 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         });
         match report {
             Ok(r) => {
+                if r.method != Method::Pnp && r.center_sigma_cm.is_some_and(|s| s > LOOSE_CENTRE_CM)
+                {
+                    loose.push(cam.name.clone());
+                }
                 let c = r.camera.center_in_world();
                 let loo: Vec<Option<f64>> = r.points.iter().map(|p| p.loo_px).collect();
                 let truth_camera = truth
@@ -155,17 +161,6 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
             .map_or_else(String::new, |n| format!("{n}: "));
         let _ = writeln!(text, "WARNING ({}): {who}{}", c.check, c.message);
     }
-    // Cameras solved from their clicks alone whose centre is poorly fixed: say how to fix it.
-    let loose: Vec<&str> = cameras_json
-        .iter()
-        .filter(|c| {
-            c["method"] != "pnp"
-                && c["center_sigma_cm"]
-                    .as_f64()
-                    .is_some_and(|s| s > LOOSE_CENTRE_CM)
-        })
-        .filter_map(|c| c["name"].as_str())
-        .collect();
     if !loose.is_empty() {
         let _ = writeln!(
             text,
