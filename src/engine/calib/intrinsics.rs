@@ -47,11 +47,6 @@ pub struct Intrinsics {
     pub images: usize,
 }
 
-/// Whether a lens solve kept the radial distortion (see [`DISTORTION_EVIDENCE`]).
-pub fn distortion_kept(lens: &Intrinsics) -> bool {
-    !lens.distortion().is_zero()
-}
-
 impl Intrinsics {
     pub fn k(&self) -> Matrix3<f64> {
         Matrix3::new(self.fx, 0.0, self.cx, 0.0, self.fy, self.cy, 0.0, 0.0, 1.0)
@@ -511,7 +506,7 @@ mod tests {
             "{got:?}"
         );
         assert!(
-            distortion_kept(&got) && (got.k1 - truth.k1).abs() < 0.02,
+            !got.distortion().is_zero() && (got.k1 - truth.k1).abs() < 0.02,
             "{got:?}"
         );
         // Uniform noise of +-0.2 px: 0.115 px RMS per axis, 0.16 px per corner.
@@ -526,7 +521,7 @@ mod tests {
         let got = solve_intrinsics("front", [640, 480], &synthetic_views(&pinhole, 0.2), 4.0)
             .unwrap()
             .intrinsics;
-        assert!(!distortion_kept(&got), "{got:?}");
+        assert!(got.distortion().is_zero(), "{got:?}");
         assert!((got.fx - truth.fx).abs() < 2.0, "{got:?}");
         let err = solve_intrinsics("front", [640, 480], &views[..2], 4.0).unwrap_err();
         assert!(
