@@ -17,17 +17,15 @@ use super::project::ProjectCamera;
 /// pixel or two; a marker's radius is 3 to 6 px).
 pub const MAX_SNAP_SHIFT_PX: f64 = 4.0;
 
-/// Where a click lands after snapping: `(pixel_px, clicked_px)` for a [`Correspondence`],
-/// and whether it moved.
-pub fn snapped(image: &RgbImage, click_px: [f64; 2]) -> ([f64; 2], [f64; 2], bool) {
-    match subpix::snap(
+/// Where a click lands after snapping: the `pixel_px` of its [`Correspondence`] (the click
+/// itself when there is nothing to snap to; `clicked_px` is the click).
+pub fn snapped(image: &RgbImage, click_px: [f64; 2]) -> [f64; 2] {
+    subpix::snap(
         Picture::Rgb(image),
         DVec2::from(click_px),
         MAX_SNAP_SHIFT_PX,
-    ) {
-        Some(s) => (s.position_px.to_array(), click_px, true),
-        None => (click_px, click_px, false),
-    }
+    )
+    .map_or(click_px, |s| s.position_px.to_array())
 }
 
 /// Is this click snapped (away from where it was made)?
@@ -74,10 +72,11 @@ pub fn snap_clicks(clicks: &mut [Correspondence], image: &RgbImage) -> SnapSumma
             summary.earlier += 1;
             continue;
         }
-        let (pixel_px, clicked_px, moved) = snapped(image, c.pixel_px);
-        if moved {
+        let clicked_px = c.pixel_px;
+        let pixel_px = snapped(image, clicked_px);
+        if pixel_px != clicked_px {
             summary.snapped += 1;
-            shift += (DVec2::from(pixel_px) - DVec2::from(c.pixel_px)).length();
+            shift += (DVec2::from(pixel_px) - DVec2::from(clicked_px)).length();
         } else {
             summary.kept += 1;
         }

@@ -67,15 +67,12 @@ pub fn snapped(command: Command, image: Option<&RgbImage>) -> Command {
                 clicked_px: None,
             },
             Some(rgb),
-        ) => {
-            let (pixel_px, clicked_px, _) = snap::snapped(rgb, pixel_px);
-            Command::SetClick {
-                camera,
-                point,
-                pixel_px,
-                clicked_px: Some(clicked_px),
-            }
-        }
+        ) => Command::SetClick {
+            camera,
+            point,
+            pixel_px: snap::snapped(rgb, pixel_px),
+            clicked_px: Some(pixel_px),
+        },
         (command, _) => command,
     }
 }
