@@ -7,6 +7,7 @@ use std::sync::atomic::AtomicBool;
 use serde_json::json;
 
 use super::{OnOff, Outcome};
+use crate::engine::calib::board::BoardSpec;
 use crate::engine::motion::RootMode;
 use crate::engine::studio::{self, StudioConfig};
 
@@ -51,6 +52,10 @@ pub struct Args {
     /// Chessboard pictures per camera for `voxarm intrinsics` (0: none).
     #[arg(long, default_value_t = StudioConfig::default().board_views)]
     pub board_views: usize,
+    /// The board in those pictures: `chessboard` (9 x 6 inner corners, 3 cm squares) or
+    /// `charuco` (the same with OpenCV's DICT_4X4_50 markers, 70 % of a square).
+    #[arg(long, default_value = "chessboard", value_parser = parse_board)]
+    pub board: BoardSpec,
     /// A box hides the left forearm from one camera for ~10 frames.
     #[arg(long, default_value = "on")]
     pub occlusion: OnOff,
@@ -66,6 +71,14 @@ pub struct Args {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+}
+
+fn parse_board(s: &str) -> Result<BoardSpec, String> {
+    match s {
+        "chessboard" => Ok(BoardSpec::default()),
+        "charuco" => Ok(BoardSpec::charuco()),
+        _ => Err(format!("unknown board '{s}': use chessboard or charuco")),
+    }
 }
 
 fn parse_root(s: &str) -> Result<RootMode, String> {
@@ -92,6 +105,7 @@ impl Args {
             noise_sigma: self.noise,
             click_noise_px: self.click_noise,
             board_views: self.board_views,
+            board: self.board,
             ..StudioConfig::default()
         };
         config.disturbances.occlusion = self.occlusion.is_on();

@@ -115,7 +115,7 @@ fn view_of(path: &Path, size_px: [u32; 2], spec: &BoardSpec) -> Result<BoardView
         )));
     }
     let corners =
-        board::find_chessboard(&image.to_luma8(), spec).map_err(|miss| skip(miss.to_string()))?;
+        board::find_board(&image.to_luma8(), spec).map_err(|miss| skip(miss.to_string()))?;
     if corners.len() < super::calib::intrinsics::MIN_BOARD_CORNERS {
         return Err(skip(format!(
             "only {} board corners found, {} needed",

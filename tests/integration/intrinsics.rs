@@ -6,6 +6,7 @@ use std::sync::atomic::AtomicBool;
 
 use glam::DVec2;
 use serde_json::Value;
+use voxarm::engine::calib::board::{self, BoardSpec};
 use voxarm::engine::project::Project;
 use voxarm::engine::studio::truth::Truth;
 
@@ -17,12 +18,17 @@ fn render(name: &str, seed: u64) -> PathBuf {
 }
 
 fn render_with(name: &str, seed: u64, k1: f64) -> PathBuf {
+    render_board(name, seed, k1, BoardSpec::default())
+}
+
+fn render_board(name: &str, seed: u64, k1: f64, board: BoardSpec) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("voxarm-test-lens-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let config = StudioConfig {
         frames: 1,
         seed,
         k1,
+        board,
         ..StudioConfig::default()
     };
     studio::generate(&config, &dir, &|_, _| {}, &AtomicBool::new(false)).unwrap();
@@ -39,11 +45,17 @@ fn cameras(json: &Value) -> &Vec<Value> {
 
 /// `voxarm intrinsics` then `voxarm calibrate`; returns the largest camera-centre error (cm).
 fn board_then_pnp(dir: &Path) -> f64 {
+    board_then_pnp_with(dir, 16)
+}
+
+/// The same, with at least `min_images` of each camera's 16 board pictures used.
+fn board_then_pnp_with(dir: &Path, min_images: u64) -> f64 {
     let project = dir.join("project.json");
     let (code, lens) = voxarm(&["intrinsics", s(&project)]);
     assert_eq!(code, Some(0), "{lens}");
     for cam in cameras(&lens) {
-        assert_eq!(cam["images"], 16, "{cam}");
+        let images = cam["images"].as_u64().unwrap();
+        assert!((min_images..=16).contains(&images), "{cam}");
         let rms = cam["rms_px"].as_f64().unwrap();
         let focal_err = cam["focal_err_px"].as_f64().unwrap();
         println!(
@@ -144,6 +156,120 @@ fn a_distorting_lens_is_measured_from_the_boards_and_the_cameras_still_land_with
     let worst = board_then_pnp(&dir);
     println!("k1 -0.1: the worst camera centre is {worst:.2} cm off (target 1 cm)");
     assert!(worst <= 1.0, "{worst}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_charuco_board_with_a_distorting_lens_places_the_cameras_within_a_centimetre() {
+    let dir = render_board("charuco", 1, -0.1, BoardSpec::charuco());
+    let project = Project::load(&dir.join("project.json")).unwrap();
+    assert_eq!(
+        project.calibration.board,
+        BoardSpec::charuco(),
+        "the project names its board"
+    );
+    let (code, lens) = voxarm(&["intrinsics", s(&dir.join("project.json"))]);
+    assert_eq!(code, Some(0), "{lens}");
+    for cam in cameras(&lens) {
+        let k1 = cam["k1"].as_f64().unwrap();
+        println!("{}: ChArUco k1 {k1:.4} (true -0.1)", cam["name"]);
+        assert!((k1 + 0.1).abs() < 0.01, "{cam}");
+    }
+    // A marker too small to read loses a board now and then; most are found.
+    let worst = board_then_pnp_with(&dir, 12);
+    println!("ChArUco, k1 -0.1: the worst camera centre is {worst:.2} cm off (target 1 cm)");
+    assert!(worst <= 1.0, "{worst}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Where the studio held its board for each picture of camera `index`, and that camera.
+fn board_truth(
+    dir: &Path,
+    spec: &BoardSpec,
+    index: usize,
+) -> (
+    voxarm::engine::camera::Camera,
+    Vec<studio::render::PlacedBoard>,
+) {
+    let project = Project::load(&dir.join("project.json")).unwrap();
+    let truth = Truth::load(&dir.join("truth.json")).unwrap();
+    let camera = truth
+        .camera(&project.cameras[index].name)
+        .unwrap()
+        .camera()
+        .unwrap();
+    let poses = studio::boards::board_poses(&camera, spec, 16, 4, index);
+    (camera, poses)
+}
+
+#[test]
+fn charuco_corners_carry_the_boards_own_labels_even_with_half_the_board_hidden() {
+    let spec = BoardSpec::charuco();
+    let dir = render_board("charuco-labels", 4, 0.0, spec);
+    let (camera, poses) = board_truth(&dir, &spec, 0);
+    let (mut sum, mut n, mut found, mut half_found) = (0.0, 0usize, 0, 0);
+    for (k, pose) in poses.iter().enumerate() {
+        let path = dir.join(format!("images/front/boards/board_{k:03}.png"));
+        let mut gray = image::open(&path).unwrap().to_luma8();
+        let error_px = |c: &board::BoardCorner| {
+            let [i, j] = c.grid;
+            assert!(
+                (0..9).contains(&i) && (0..6).contains(&j),
+                "{path:?}: label {i},{j}"
+            );
+            let want = camera
+                .project(pose.corner_in_world(i as u32, j as u32))
+                .unwrap();
+            (c.pixel_px - want).length()
+        };
+        let Ok(corners) = board::find_board(&gray, &spec) else {
+            continue;
+        };
+        found += 1;
+        for c in &corners {
+            let e = error_px(c);
+            assert!(
+                e < 0.4,
+                "{path:?}: corner {:?} {e:.3} px from the truth",
+                c.grid
+            );
+            sum += e * e;
+            n += 1;
+        }
+        // Paint over the board's left half: what is still found keeps its true labels
+        // (a plain chessboard would be labelled from the first corner it sees).
+        let middle = corners.iter().map(|c| c.pixel_px.x).sum::<f64>() / corners.len() as f64;
+        for (x, _, p) in gray.enumerate_pixels_mut() {
+            if f64::from(x) < middle {
+                p.0 = [128];
+            }
+        }
+        if let Ok(half) = board::find_board(&gray, &spec) {
+            half_found += 1;
+            assert!(half.len() < corners.len(), "{path:?}");
+            for c in &half {
+                // A wrong label is a square (15 px or more) off; the corners next to the
+                // painted edge are pulled by it, the others are as precise as before.
+                let e = error_px(c);
+                let limit = if c.pixel_px.x > middle + 8.0 {
+                    0.4
+                } else {
+                    3.0
+                };
+                assert!(
+                    e < limit,
+                    "{path:?}, half hidden: corner {:?} {e:.3} px off",
+                    c.grid
+                );
+            }
+        }
+    }
+    let rms = (sum / n as f64).sqrt();
+    println!(
+        "ChArUco: {found} of 16 boards found, corners {rms:.3} px RMS from the truth; {half_found} found again with half the board hidden"
+    );
+    assert!(found >= 12 && half_found >= 8, "{found} {half_found}");
+    assert!(rms < 0.1, "{rms}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -1,5 +1,5 @@
-//! Where the studio's chessboard is held for each camera's lens calibration: 1 to 1.8 m in
-//! front of the camera, tilted 20 to 45 degrees about an axis that turns from image to image,
+//! Where the studio's board is held for each camera's lens calibration: a chessboard 1 to 1.8 m
+//! in front of the camera (a ChArUco board where its markers can be read), tilted 20 to 45 degrees about an axis that turns from image to image,
 //! rolled up to 20 degrees, its centre spread over the picture (corners and edges included,
 //! where the lens distortion shows). The whole sheet stays in the image.
 
@@ -13,7 +13,12 @@ use crate::engine::camera::Camera;
 
 /// Board images per camera: the 15 to 20 a careful calibration takes.
 pub const DEFAULT_BOARD_VIEWS: usize = 16;
+/// A chessboard's distance from the camera: its squares 13 to 25 px wide in the paper's
+/// cameras, where the detector finds every corner.
 const DISTANCE_CM: (f64, f64) = (100.0, 180.0);
+/// A ChArUco board is held where its marker bits are this many pixels wide: below about 3 px
+/// the markers do not decode; above 6 the board fills the picture.
+const MARKER_BIT_PX: (f64, f64) = (3.5, 6.0);
 const TILT_DEG: (f64, f64) = (20.0, 45.0);
 const ROLL_DEG: f64 = 20.0;
 /// The sheet's corners stay this far inside the image.
@@ -40,6 +45,7 @@ pub fn board_poses(
     };
     let to_world = |p: DVec3| to_world_dir(p - DVec3::new(t.x, t.y, t.z));
     let [w, h] = camera.image_size_px.map(f64::from);
+    let (near, far) = distance_range_cm(camera, spec);
     let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
     (0..views)
         .map(|k| {
@@ -55,7 +61,7 @@ pub fn board_poses(
             let rotation = DQuat::from_axis_angle(DVec3::new(phi.cos(), phi.sin(), 0.0), tilt)
                 * DQuat::from_rotation_z(roll);
             let (x_axis, y_axis) = (rotation * DVec3::X, rotation * DVec3::Y);
-            let mut distance = rng.random_range(DISTANCE_CM.0..DISTANCE_CM.1);
+            let mut distance = rng.random_range(near..far);
             let ray = camera.ray_through(aim);
             let dir_c = {
                 let v = r * nalgebra::Vector3::new(
@@ -90,6 +96,20 @@ pub fn board_poses(
             board
         })
         .collect()
+}
+
+/// The range of distances the board is held at.
+fn distance_range_cm(camera: &Camera, spec: &BoardSpec) -> (f64, f64) {
+    let Some(markers) = spec.markers else {
+        return DISTANCE_CM;
+    };
+    let k = camera.decomposition().k;
+    let focal_px = 0.5 * (k[(0, 0)] + k[(1, 1)]);
+    let bit_cm = spec.square_cm * markers.size / (markers.dictionary.0.marker_size() + 2) as f64;
+    (
+        focal_px * bit_cm / MARKER_BIT_PX.1,
+        focal_px * bit_cm / MARKER_BIT_PX.0,
+    )
 }
 
 fn sheet_inside(camera: &Camera, board: &PlacedBoard) -> bool {

@@ -41,6 +41,7 @@ use rayon::prelude::*;
 
 use crate::engine::bvh::{Bvh, BvhError};
 use crate::engine::calib::Correspondence;
+use crate::engine::calib::board::BoardSpec;
 use crate::engine::camera::{Camera, CameraError, RadialDistortion};
 use crate::engine::motion::{self, MotionClip, MotionError, RootMode};
 use crate::engine::pose;
@@ -77,6 +78,8 @@ pub struct StudioConfig {
     pub click_noise_px: f64,
     /// Chessboard images per camera for the lens calibration (0: none).
     pub board_views: usize,
+    /// The board in those images: a chessboard, or a ChArUco board.
+    pub board: BoardSpec,
     pub disturbances: DisturbanceConfig,
 }
 
@@ -98,6 +101,7 @@ impl Default for StudioConfig {
             noise_sigma: 2.0,
             click_noise_px: 0.5,
             board_views: boards::DEFAULT_BOARD_VIEWS,
+            board: BoardSpec::default(),
             disturbances: DisturbanceConfig {
                 occlusion: true,
                 dropped_frames: 0,
@@ -279,7 +283,7 @@ pub fn generate(
         .collect();
     write::prepare_dirs(out_dir, &cameras)?;
 
-    let board_spec = crate::engine::calib::board::BoardSpec::default();
+    let board_spec = config.board;
     let board_jobs: Vec<(usize, usize, render::PlacedBoard)> = cameras
         .iter()
         .enumerate()

@@ -1,6 +1,8 @@
-//! A printed chessboard held in front of a camera in the empty room (the lens calibration's
-//! images). The board is a flat sheet: every pixel's ray meets its plane in closed form;
-//! a pixel whose four corners fall on one square (or all off the sheet) takes one sample,
+//! A printed board (a chessboard, or a ChArUco board: a chessboard with an ArUco marker in
+//! every white square) held in front of a camera in the empty room (the lens calibration's
+//! images). The board is a flat sheet: every pixel's ray meets its plane in closed form; a
+//! pixel whose four corners fall on one square or marker bit (or all off the sheet) takes one
+//! sample,
 //! any other 4 x 4, so the square edges are anti-aliased as a lens would blur them and the
 //! corners' sub-pixel positions carry no rendering bias. Sensor noise as in the frames.
 
@@ -9,7 +11,7 @@ use image::RgbImage;
 use rayon::prelude::*;
 
 use super::{CameraRenderer, RenderSettings, quantise};
-use crate::engine::calib::board::BoardSpec;
+use crate::engine::calib::board::{BoardSpec, Markers};
 use crate::engine::camera::Ray;
 use crate::engine::studio::noise::{gaussian_noise, image_key};
 
@@ -36,6 +38,26 @@ enum Patch {
     Off,
     Margin,
     Square(i64, i64),
+    /// Bit cell (column, row) of the marker in square (a, b), border included.
+    Bit(i64, i64, usize, usize),
+}
+
+/// Bit cells across a marker: its dictionary's bits and a one-bit border on each side.
+fn marker_cells(markers: &Markers) -> usize {
+    markers.dictionary.0.marker_size() + 2
+}
+
+/// The ChArUco markers' codes by square, row by row (`None`: a black square).
+fn marker_codes(spec: &BoardSpec, markers: &Markers) -> Vec<Option<u64>> {
+    let [cols, rows] = spec.squares().map(|n| n as usize);
+    let codes = markers.dictionary.0.codes();
+    let mut by_square = vec![None; cols * rows];
+    // OpenCV's layout: (0, 0) black, the white squares numbered row by row.
+    let white = (0..rows).flat_map(|r| (0..cols).map(move |c| (c, r)));
+    for (id, (c, r)) in white.filter(|(c, r)| (c + r) % 2 == 1).enumerate() {
+        by_square[r * cols + c] = codes.get(id).copied();
+    }
+    by_square
 }
 
 impl PlacedBoard {
@@ -96,12 +118,46 @@ impl PlacedBoard {
         let (a, b) = ((uv.x / s).floor() as i64, (uv.y / s).floor() as i64);
         // c inner corners across (at 0, s, .. (c - 1) s) lie between c + 1 squares.
         let inside = (-1..c as i64).contains(&a) && (-1..r as i64).contains(&b);
-        if inside {
-            Patch::Square(a, b)
-        } else {
-            Patch::Margin
+        if !inside {
+            return Patch::Margin;
+        }
+        match self.spec.markers {
+            Some(m) if (a + b).rem_euclid(2) == 1 => {
+                let local = uv / s - DVec2::new(a as f64, b as f64);
+                let start = 0.5 * (1.0 - m.size);
+                let cells = marker_cells(&m);
+                let cell = |t: f64| {
+                    let k = ((t - start) / m.size * cells as f64).floor();
+                    (0.0..cells as f64).contains(&k).then_some(k as usize)
+                };
+                match (cell(local.x), cell(local.y)) {
+                    (Some(i), Some(j)) => Patch::Bit(a, b, i, j),
+                    _ => Patch::Square(a, b),
+                }
+            }
+            _ => Patch::Square(a, b),
         }
     }
+}
+
+/// Ink or paper at a marker's bit cell (i, j) of square (a, b) (inner-corner indices, so
+/// the board's square is (a + 1, b + 1)).
+fn bit_is_ink(spec: &BoardSpec, codes: &[Option<u64>], a: i64, b: i64, i: usize, j: usize) -> bool {
+    let Some(markers) = spec.markers else {
+        return false;
+    };
+    let cells = marker_cells(&markers);
+    if i == 0 || j == 0 || i == cells - 1 || j == cells - 1 {
+        return true;
+    }
+    let cols = i64::from(spec.squares()[0]);
+    let square = ((b + 1) * cols + a + 1) as usize;
+    let bits = cells - 2;
+    codes
+        .get(square)
+        .copied()
+        .flatten()
+        .is_some_and(|code| (code >> ((j - 1) * bits + (i - 1))) & 1 == 1)
 }
 
 impl CameraRenderer {
@@ -117,10 +173,15 @@ impl CameraRenderer {
         };
         let paper = self.lighting.shade(PAPER, facing);
         let ink = self.lighting.shade(INK, facing);
+        let codes = board
+            .spec
+            .markers
+            .map_or_else(Vec::new, |m| marker_codes(&board.spec, &m));
         let shade = |patch: Patch, background: DVec3| match patch {
             Patch::Off => background,
             Patch::Square(a, b) if (a + b).rem_euclid(2) == 0 => ink,
-            Patch::Square(..) | Patch::Margin => paper,
+            Patch::Bit(a, b, i, j) if bit_is_ink(&board.spec, &codes, a, b, i, j) => ink,
+            Patch::Square(..) | Patch::Bit(..) | Patch::Margin => paper,
         };
         let gain = settings.gain * 255.0;
         let key = image_key(settings.seed, settings.stream);
