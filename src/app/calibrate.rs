@@ -7,7 +7,6 @@
 //! image pixels exactly at any zoom. The panel owns only UI state; edits leave as a
 //! [`Command`] the App applies to the project.
 
-use crate::engine::change::Change;
 use std::collections::HashMap;
 use std::path::PathBuf;
 
@@ -17,15 +16,17 @@ use glam::DVec2;
 
 use super::document::Document as LoadedProject;
 use super::shell::PanelContext;
-use lens::{checks_ui, lens_ui, placed_ui, snapped};
+use lens::{LensSolver, checks_ui, lens_ui, placed_ui, snapped};
 use overlay::{draw_loupe, draw_solve, to_pos};
 
+mod command;
 mod lens;
 mod overlay;
-use crate::engine::calib::{CalibConfig, CalibReport, Correspondence, Method};
+use crate::engine::calib::{CalibReport, Method};
 use crate::engine::pipeline::{CameraImage, PipelineError, camera_image_path, load_camera_image};
 use crate::engine::project::ProjectCamera;
 use crate::engine::snap;
+pub use command::Command;
 
 /// Residual vectors are a pixel or two long: drawn this many times longer to be seen.
 const RESIDUAL_SCALE: f64 = 10.0;
@@ -40,90 +41,6 @@ const MARKER_RADIUS: f32 = 5.0;
 const GRAB_RADIUS: f32 = 2.0 * MARKER_RADIUS;
 /// Width of the side column with the camera selector, points and report.
 const SIDE_WIDTH: f32 = 380.0;
-
-/// What the panel asks the App to change in the project.
-#[must_use]
-#[derive(Clone, Debug, PartialEq)]
-pub enum Command {
-    None,
-    /// Place (or move) the click of `point` in camera `camera` (index into the cameras).
-    SetClick {
-        camera: usize,
-        point: String,
-        pixel_px: [f64; 2],
-        /// The click as made, when `pixel_px` is where it was snapped to.
-        clicked_px: Option<[f64; 2]>,
-    },
-    /// Put the snapped click of `point` back where it was clicked.
-    Unsnap {
-        camera: usize,
-        point: String,
-    },
-    /// Remove the click of `point` in camera `camera`.
-    DeleteClick {
-        camera: usize,
-        point: String,
-    },
-    /// The solver and its options (all cameras).
-    SetSolver(CalibConfig),
-}
-
-impl Command {
-    /// Applies the command to the project as one undoable edit (the document re-solves
-    /// the camera). Moving the same point again within a drag merges into one undo step.
-    pub fn apply(self, doc: &mut LoadedProject) {
-        match self {
-            Command::None => {}
-            Command::SetClick {
-                camera,
-                point,
-                pixel_px,
-                clicked_px,
-            } => doc.edit_as(
-                &format!("click {camera} {point}"),
-                Change::clicks(camera),
-                |p| {
-                    let Some(cam) = p.cameras.get_mut(camera) else {
-                        return;
-                    };
-                    match cam.correspondences.iter_mut().find(|c| c.point == point) {
-                        Some(c) => {
-                            c.pixel_px = pixel_px;
-                            c.clicked_px = clicked_px;
-                        }
-                        None => cam.correspondences.push(Correspondence {
-                            point,
-                            pixel_px,
-                            clicked_px,
-                        }),
-                    }
-                },
-            ),
-            Command::Unsnap { camera, point } => {
-                doc.edit_as("unsnap click", Change::clicks(camera), |p| {
-                    if let Some(c) = p
-                        .cameras
-                        .get_mut(camera)
-                        .and_then(|cam| cam.correspondences.iter_mut().find(|c| c.point == point))
-                    {
-                        snap::unsnap(c);
-                    }
-                });
-            }
-            Command::DeleteClick { camera, point } => {
-                doc.edit_as("delete click", Change::clicks(camera), |p| {
-                    if let Some(cam) = p.cameras.get_mut(camera) {
-                        cam.correspondences.retain(|c| c.point != point);
-                    }
-                });
-            }
-            Command::SetSolver(config) => {
-                let all = Change::solver(doc.project.cameras.len());
-                doc.edit_as("solver", all, |p| p.calibration = config);
-            }
-        }
-    }
-}
 
 /// A camera's calibration image, loaded once.
 enum ImageSlot {
@@ -150,6 +67,7 @@ pub struct CalibratePanel {
     /// Show the magnifier loupe under the cursor.
     pub loupe: bool,
     images: HashMap<PathBuf, ImageSlot>,
+    lens: LensSolver,
 }
 
 impl Default for CalibratePanel {
@@ -162,6 +80,7 @@ impl Default for CalibratePanel {
             dragging: None,
             loupe: true,
             images: HashMap::new(),
+            lens: LensSolver::default(),
         }
     }
 }
@@ -227,8 +146,12 @@ impl CalibratePanel {
             solver.distortion = false;
         }
         lens_ui(ui, &cameras[self.camera], &mut solver);
-        let solver_command =
-            (solver != loaded.project.calibration).then_some(Command::SetSolver(solver));
+        let lens_command = self.lens.ui(ui, loaded, &mut solver);
+        let solver_command = (lens_command != Command::None)
+            .then_some(lens_command)
+            .or_else(|| {
+                (solver != loaded.project.calibration).then_some(Command::SetSolver(solver))
+            });
         let cam = &cameras[self.camera];
         let solve = loaded.calibration.get(self.camera);
         let report = solve.and_then(|s| s.as_ref().ok());

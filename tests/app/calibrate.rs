@@ -239,3 +239,63 @@ fn a_slow_solve_runs_off_the_ui_thread_and_lands_for_the_last_clicks() {
     let shown = doc.calibration[1].as_ref().expect("camera 1 solved");
     assert_eq!(shown.rms_px, report.rms_px);
 }
+
+/// A project with board pictures but no lens: the panel's lens solve runs as a job, lands
+/// as one undoable edit, and the cameras are then placed by PnP.
+#[test]
+fn the_lens_solve_from_board_pictures_lands_as_one_undoable_edit() {
+    use voxarm::engine::calib::Method;
+    let path = project_copy("lens_solve");
+    let mut harness = calibrate_harness(&path);
+    assert!(
+        super::common::doc(&harness)
+            .project
+            .cameras
+            .iter()
+            .all(|c| c.intrinsics.is_none() && c.images.board.is_some()),
+        "the studio writes board pictures, no lens"
+    );
+    harness.get_by_label("Lens from board pictures").click();
+    harness.run();
+    // The board editor shows the studio's board.
+    harness.get_by_label("ChArUco");
+    harness
+        .get_by_label("Solve 4 lenses from their board pictures")
+        .click();
+    harness.run();
+    wait_until(&mut harness, "the lens solve", |app| {
+        app.doc
+            .as_ref()
+            .is_some_and(|d| d.project.cameras.iter().all(|c| c.intrinsics.is_some()))
+    });
+    let d = super::common::doc(&harness);
+    for cam in &d.project.cameras {
+        let lens = cam.intrinsics.unwrap();
+        assert!(
+            lens.images >= 12 && lens.rms_px < 0.15,
+            "{}: {lens:?}",
+            cam.name
+        );
+    }
+    assert!(
+        harness
+            .query_by_label_contains("above: 16 of 16 pictures, RMS")
+            .is_some(),
+        "the report says how each camera went"
+    );
+    let mut project = d.project.clone();
+    let (target, config) = (d.target.clone(), d.project.calibration);
+    for report in project.solve_cameras(&target, &config) {
+        assert_eq!(report.unwrap().method, Method::Pnp, "placed from the lens");
+    }
+    harness.get_by_label("Undo").click();
+    harness.run();
+    assert!(
+        super::common::doc(&harness)
+            .project
+            .cameras
+            .iter()
+            .all(|c| c.intrinsics.is_none()),
+        "one undo takes every lens back"
+    );
+}

@@ -5,6 +5,7 @@
 //! `SKIPPED: no wgpu adapter` and pass, unless `REQUIRE_GPU_TESTS=1` (CI installs the software
 //! Vulkan driver and sets it).
 
+use egui_kittest::kittest::Queryable;
 use egui_kittest::{Harness, SnapshotOptions};
 use voxarm::app::files::Recent;
 use voxarm::app::viewport::Viewport;
@@ -70,6 +71,11 @@ fn snapshot_of(panel: Panel) {
         wait_until(&mut harness, "tracking", |app: &WorkbenchApp| {
             app.track.job.is_none() && app.track.result.is_some()
         });
+    }
+    if panel == Panel::Calibrate {
+        // The board editor and the lens solve, open.
+        harness.get_by_label("Lens from board pictures").click();
+        harness.run();
     }
     if panel != Panel::Overview {
         assert!(

@@ -1,4 +1,5 @@
-//! The Calibrate panel's lens and check rows: whether the camera is placed from a known lens
+//! The Calibrate panel's lens and check rows: the board of the lens pictures and the lens
+//! solve from them (`voxarm intrinsics`, as a job), whether the camera is placed from its lens
 //! (PnP) and whether clicks snap to the image, each click's snap state, and the warnings of
 //! the calibration checks (`engine::calib::checks`) over every solved camera.
 
@@ -6,12 +7,167 @@ use image::RgbImage;
 
 use super::Command;
 use crate::app::document::Document as LoadedProject;
+use crate::app::jobs::Job;
+use crate::engine::calib::board::{BoardSpec, Markers};
 use crate::engine::calib::checks::{self, Solved};
+use crate::engine::calib::intrinsics::Intrinsics;
 use crate::engine::calib::{CalibConfig, Correspondence};
+use crate::engine::lens::solve_camera_lens;
 use crate::engine::project::ProjectCamera;
 use crate::engine::snap;
 
-/// The camera's lens (from `voxarm intrinsics`) and the snap switch.
+/// One camera's lens solve: the lens, when solved, and a line saying how it went.
+struct Solved1 {
+    camera: usize,
+    lens: Option<Intrinsics>,
+    line: String,
+}
+
+/// The lens solve from every camera's board pictures, off the UI thread.
+#[derive(Default)]
+pub struct LensSolver {
+    job: Option<Job<Vec<Solved1>>>,
+    /// What the last solve said, a line per camera (and per skipped picture).
+    report: Vec<String>,
+}
+
+impl LensSolver {
+    /// The board editor, the solve button (or the running solve) and the last report;
+    /// a finished solve comes back as one undoable [`Command::SetLenses`].
+    pub fn ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        doc: &LoadedProject,
+        solver: &mut CalibConfig,
+    ) -> Command {
+        let mut command = Command::None;
+        if let Some(result) = self.job.as_mut().and_then(Job::take_result) {
+            self.job = None;
+            match result {
+                Ok(solved) => {
+                    self.report = solved.iter().map(|s| s.line.clone()).collect();
+                    let lenses: Vec<(usize, Intrinsics)> = solved
+                        .iter()
+                        .filter_map(|s| Some((s.camera, s.lens?)))
+                        .collect();
+                    if !lenses.is_empty() {
+                        command = Command::SetLenses(lenses);
+                    }
+                }
+                Err(e) => self.report = vec![e],
+            }
+        }
+        ui.collapsing("Lens from board pictures", |ui| {
+            board_ui(ui, &mut solver.board);
+            let with_boards: Vec<usize> = (0..doc.project.cameras.len())
+                .filter(|&i| doc.project.cameras[i].images.board.is_some())
+                .collect();
+            match &self.job {
+                Some(job) => job.progress_ui(ui, "cameras"),
+                None if with_boards.is_empty() => {
+                    ui.label("No camera has board pictures: give each camera's folder in New project (or `voxarm new --board NAME=DIR`).");
+                }
+                None => {
+                    if ui
+                        .button(format!("Solve {} lenses from their board pictures", with_boards.len()))
+                        .on_hover_text("Finds the board in every picture, solves K, k1, k2 (Zhang, then LM); undoable")
+                        .clicked()
+                    {
+                        self.start(doc, *solver, with_boards);
+                    }
+                }
+            }
+            for line in &self.report {
+                ui.label(line);
+            }
+        });
+        command
+    }
+
+    fn start(&mut self, doc: &LoadedProject, solver: CalibConfig, cameras: Vec<usize>) {
+        let mut project = doc.project.clone();
+        project.calibration = solver;
+        let path = doc.path.clone();
+        self.job = Some(Job::start("solving lenses", move |ctx| {
+            let total = cameras.len();
+            let mut out = Vec::new();
+            for (done, &i) in cameras.iter().enumerate() {
+                if ctx.cancel_flag().load(std::sync::atomic::Ordering::Relaxed) {
+                    return Err("lens solve cancelled; nothing changed".into());
+                }
+                ctx.progress(done, total);
+                let solve = solve_camera_lens(&project, &path, i);
+                let name = &solve.camera;
+                let skipped: Vec<String> = solve
+                    .skipped
+                    .iter()
+                    .map(|s| format!("{name}: skipped {}: {}", s.image, s.reason))
+                    .collect();
+                let (lens, line) = match &solve.result {
+                    Ok(r) => (
+                        Some(r.intrinsics),
+                        format!(
+                            "{name}: {} of {} pictures, RMS {:.3} px; fx {:.1} fy {:.1} px, k1 {:.4}",
+                            r.intrinsics.images,
+                            solve.images,
+                            r.intrinsics.rms_px,
+                            r.intrinsics.fx,
+                            r.intrinsics.fy,
+                            r.intrinsics.k1
+                        ),
+                    ),
+                    Err(e) => (None, format!("{name}: not solved: {e}")),
+                };
+                out.push(Solved1 {
+                    camera: i,
+                    lens,
+                    line,
+                });
+                out.extend(skipped.into_iter().map(|line| Solved1 {
+                    camera: i,
+                    lens: None,
+                    line,
+                }));
+            }
+            ctx.progress(total, total);
+            Ok(out)
+        }));
+    }
+}
+
+/// The printed board: chessboard or ChArUco, its inner corners and square.
+fn board_ui(ui: &mut egui::Ui, board: &mut BoardSpec) {
+    ui.horizontal(|ui| {
+        ui.label("Board");
+        let mut charuco = board.markers.is_some();
+        ui.selectable_value(&mut charuco, false, "Chessboard");
+        ui.selectable_value(&mut charuco, true, "ChArUco")
+            .on_hover_text("OpenCV's layout: an ArUco marker in every white square; the marker size and dictionary are calibration.board.markers");
+        if charuco != board.markers.is_some() {
+            board.markers = charuco.then(Markers::default);
+        }
+    });
+    ui.horizontal(|ui| {
+        let across = ui.label("Inner corners across");
+        ui.add(egui::DragValue::new(&mut board.inner_corners[0]).range(2..=40))
+            .labelled_by(across.id);
+        let down = ui.label("down");
+        ui.add(egui::DragValue::new(&mut board.inner_corners[1]).range(2..=40))
+            .labelled_by(down.id);
+    });
+    ui.horizontal(|ui| {
+        let square = ui.label("Square side");
+        ui.add(
+            egui::DragValue::new(&mut board.square_cm)
+                .range(0.2..=50.0)
+                .speed(0.05)
+                .suffix(" cm"),
+        )
+        .labelled_by(square.id);
+    });
+}
+
+/// The camera's lens (from the board pictures) and the snap switch.
 pub fn lens_ui(ui: &mut egui::Ui, cam: &ProjectCamera, solver: &mut CalibConfig) {
     match &cam.intrinsics {
         Some(k) => {
@@ -26,7 +182,7 @@ pub fn lens_ui(ui: &mut egui::Ui, cam: &ProjectCamera, solver: &mut CalibConfig)
         }
         None => {
             ui.label(
-                "No lens from board pictures (run `voxarm intrinsics`): solved by the method above",
+                "No lens yet (solve one from board pictures below): solved by the method above",
             );
         }
     }
