@@ -141,6 +141,17 @@ pub struct FitOptions {
 /// Penalty per squared degree away from the start: breaks ties, never outweighs a voxel.
 const STAY_PENALTY: f64 = 1e-7;
 
+/// Elbows bent more than this (deg) have a twist the forearm shows: at 30 deg the wrist
+/// swings on a circle of half the forearm's length as the upper arm twists.
+const BENT_ELBOW_DEG: f64 = 30.0;
+/// The other twists a bent arm's forearm is searched from: the local search reaches about
+/// 23 deg each way (8 + 4 + 2 + 1 deg steps, +-2 steps at the first), so 45 deg apart
+/// leaves no twist unreachable within +-112 deg.
+const TWIST_OFFSETS_DEG: [f64; 4] = [-90.0, -45.0, 45.0, 90.0];
+/// How much better (per sample of the arm) another twist's forearm must score to be taken:
+/// a hundredth of the arm, about 25 voxels, above a silhouette rim's noise.
+const TWIST_MARGIN: f64 = 0.01;
+
 struct ArmSearch<'s, 'a> {
     scorer: &'s FrameScorer<'a>,
     config: &'s FitConfig,
@@ -268,9 +279,40 @@ impl ArmSearch<'_, '_> {
     fn run(&self, wide: bool) -> [f64; 4] {
         let mut arm = self.start;
         self.search(&mut arm, &[0, 1], (true, false), wide);
+        let upper = arm;
         self.search(&mut arm, &[2, 3], (false, true), wide);
         self.polish(&mut arm);
-        arm
+        if wide { arm } else { self.other_twists(upper, arm) }
+    }
+
+    /// With the elbow bent, the twist swings the forearm round the upper arm's axis: a
+    /// forearm that went the wrong way round (across the belly instead of beside it, both in
+    /// the hull) sits in an optimum of its own that the local search cannot leave, since the
+    /// score drops in between. So the forearm is also searched from the twists
+    /// [`TWIST_OFFSETS_DEG`] away, and one of those kept when its whole-arm score is
+    /// [`TWIST_MARGIN`] higher.
+    fn other_twists(&self, upper: [f64; 4], found: [f64; 4]) -> [f64; 4] {
+        if found[3] < BENT_ELBOW_DEG {
+            return found;
+        }
+        let [lo, hi] = self.limits[2];
+        let mut best = found;
+        let mut best_score = self.score(&found, true, true, false) + TWIST_MARGIN;
+        for offset in TWIST_OFFSETS_DEG {
+            let twist = (found[2] + offset).clamp(lo, hi);
+            if (twist - found[2]).abs() < 0.5 * offset.abs() {
+                continue;
+            }
+            let mut arm = [upper[0], upper[1], twist, found[3]];
+            self.search(&mut arm, &[2, 3], (false, true), false);
+            self.polish(&mut arm);
+            let s = self.score(&arm, true, true, false);
+            if s > best_score {
+                best_score = s;
+                best = arm;
+            }
+        }
+        best
     }
 }
 
