@@ -59,11 +59,13 @@ pub struct FitConfig {
     /// Coordinate-descent rounds per level of the torso search.
     pub torso_rounds: usize,
     /// Cost of moving the torso away from where its search started, per squared unit (1 cm,
-    /// see `STAY_UNITS` for the angles)
-    /// in coarse torso samples: where the hull leaves the trunk room to slide (the model
-    /// sits inside the body), it stays put. 8: a centimetre costs 64 voxels of evidence at
-    /// 1 cm, a third of a percent of the trunk; a torso that really moved by one uncovers
-    /// far more.
+    /// see `STAY_UNITS` for the angles) in coarse torso samples: where the hull leaves the
+    /// trunk room to slide (the model sits inside the body), it stays put. 1: a centimetre
+    /// costs 8 voxels of evidence at 1 cm, a tenth of a percent of the trunk, and 15 deg of
+    /// lean (a dancer bending over for half a second while the prediction lags) 225 coarse
+    /// samples, less than a trunk that far off leaves out of the hull. At 8 the penalty held
+    /// such a lean back by 13 to 15 deg and the shoulders 12 cm off (05_02: 8 lost frames, 1
+    /// at 1); at 0.5 the demo without the filter slid into 10 lost frames (0 at 1 and 8).
     pub torso_stay_samples: f64,
     /// First step of a wide arm search (deg) and how many steps it reaches each way.
     pub wide_step_deg: f64,
@@ -96,7 +98,7 @@ impl Default for FitConfig {
             torso_step_cm: 0.5,
             torso_coarse_step_cm: 4.0,
             torso_rounds: 3,
-            torso_stay_samples: 8.0,
+            torso_stay_samples: 1.0,
             wide_step_deg: 20.0,
             wide_reach: 4,
             global_step_deg: 15.0,
@@ -282,7 +284,11 @@ impl ArmSearch<'_, '_> {
         let upper = arm;
         self.search(&mut arm, &[2, 3], (false, true), wide);
         self.polish(&mut arm);
-        if wide { arm } else { self.other_twists(upper, arm) }
+        if wide {
+            arm
+        } else {
+            self.other_twists(upper, arm)
+        }
     }
 
     /// With the elbow bent, the twist swings the forearm round the upper arm's axis: a

@@ -114,3 +114,55 @@ fn fit_recovers_a_known_pose_from_the_models_own_voxels_within_one_step() {
         );
     }
 }
+
+#[test]
+fn a_forearm_started_the_wrong_way_round_is_found_from_the_other_twists() {
+    // A bent elbow with its twist 70 deg off: the model forearm lies nowhere near the true
+    // one, so the local search alone has nothing to climb; the fit's other twists find it.
+    let model = ArmModel {
+        torso: TorsoMode::Fixed,
+        ..ArmModel::default()
+    };
+    let placement = TorsoPlacement::default();
+    let grid = Grid {
+        origin_cm: [-80.0, -80.0, -30.0],
+        voxel_cm: 1.0,
+        dims: [160, 160, 130],
+    };
+    let config = FitConfig::default();
+    let truth = [40.0, 30.0, -10.0, 100.0, 50.0, 25.0, 10.0, 90.0];
+    let voxels = voxelise(&model, &placement, &truth, &grid);
+    let scorer = FrameScorer::new(&model, grid, &voxels, &voxels);
+    let mut start = truth;
+    start[2] += 70.0;
+    start[6] -= 70.0;
+    let wrists = |p: &[f64; 8]| {
+        let poses = model.part_poses(&placement, p);
+        [1, 3].map(|i| {
+            poses[i].origin_cm
+                + poses[i].rotation * DVec3::new(0.0, 0.0, -model.skeleton.forearm_cm)
+        })
+    };
+    let off = |p: &[f64; 8]| {
+        wrists(p)
+            .iter()
+            .zip(wrists(&truth))
+            .map(|(a, b)| (*a - b).length())
+            .fold(0.0, f64::max)
+    };
+    assert!(off(&start) > 25.0, "the start's wrists are far off");
+    let result = fit::fit(
+        &scorer,
+        &BodyPose {
+            placement,
+            params_deg: start,
+        },
+        &config,
+    );
+    let err = off(&result.params_deg);
+    println!(
+        "wrists {err:.2} cm off after the fit (start {:.1})",
+        off(&start)
+    );
+    assert!(err < 2.0, "{err}: {:?}", result.params_deg);
+}
