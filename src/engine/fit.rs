@@ -60,12 +60,12 @@ pub struct FitConfig {
     pub torso_rounds: usize,
     /// Cost of moving the torso away from where its search started, per squared unit (1 cm,
     /// see `STAY_UNITS` for the angles) in coarse torso samples: where the hull leaves the
-    /// trunk room to slide (the model sits inside the body), it stays put. 1: a centimetre
-    /// costs 8 voxels of evidence at 1 cm, a tenth of a percent of the trunk, and 15 deg of
-    /// lean (a dancer bending over for half a second while the prediction lags) 225 coarse
-    /// samples, less than a trunk that far off leaves out of the hull. At 8 the penalty held
-    /// such a lean back by 13 to 15 deg and the shoulders 12 cm off (05_02: 8 lost frames, 1
-    /// at 1); at 0.5 the demo without the filter slid into 10 lost frames (0 at 1 and 8).
+    /// trunk room to slide (the model sits inside the body), it stays put. 8: a centimetre
+    /// costs 64 voxels of evidence at 1 cm, a third of a percent of the trunk; a torso that
+    /// really moved by one uncovers far more. Weaker priors (0 to 4) were measured too: they
+    /// lose about as many BAR frames, but the demo's angle RMSE rises over 5 deg (4.3 at 8
+    /// on the board route, 5.1 to 5.8 at 1 to 4): a trunk that wobbles makes the arm angles,
+    /// taken in its frame, noisy.
     pub torso_stay_samples: f64,
     /// First step of a wide arm search (deg) and how many steps it reaches each way.
     pub wide_step_deg: f64,
@@ -98,7 +98,7 @@ impl Default for FitConfig {
             torso_step_cm: 0.5,
             torso_coarse_step_cm: 4.0,
             torso_rounds: 3,
-            torso_stay_samples: 1.0,
+            torso_stay_samples: 8.0,
             wide_step_deg: 20.0,
             wide_reach: 4,
             global_step_deg: 15.0,
