@@ -38,19 +38,32 @@ fn voxelise(
     set
 }
 
-#[test]
-fn fit_recovers_a_known_pose_from_the_models_own_voxels_within_one_step() {
-    // Arms alone are voxelised: the torso stays where it is (the paper's model).
+/// The paper's model with its torso fixed (arms alone are voxelised, so the torso stays
+/// where it is), its placement, and a grid holding both arms.
+fn arms_only() -> (ArmModel, TorsoPlacement, Grid) {
     let model = ArmModel {
         torso: TorsoMode::Fixed,
         ..ArmModel::default()
     };
-    let placement = TorsoPlacement::default();
     let grid = Grid {
         origin_cm: [-80.0, -80.0, -30.0],
         voxel_cm: 1.0,
         dims: [160, 160, 130],
     };
+    (model, TorsoPlacement::default(), grid)
+}
+
+/// Both wrists (world cm) of the model at a pose.
+fn wrists(model: &ArmModel, placement: &TorsoPlacement, params: &[f64; 8]) -> [DVec3; 2] {
+    let poses = model.part_poses(placement, params);
+    [1, 3].map(|i| {
+        poses[i].origin_cm + poses[i].rotation * DVec3::new(0.0, 0.0, -model.skeleton.forearm_cm)
+    })
+}
+
+#[test]
+fn fit_recovers_a_known_pose_from_the_models_own_voxels_within_one_step() {
+    let (model, placement, grid) = arms_only();
     let config = FitConfig {
         step_deg: 2.0,
         ..FitConfig::default()
@@ -81,13 +94,7 @@ fn fit_recovers_a_known_pose_from_the_models_own_voxels_within_one_step() {
         let result = fit::fit(&scorer, &start, &config);
         // Compare where the parts end up (joint positions), which is what an angle step
         // quantises: one step at the wrist is 2 deg x 56 cm ~ 2 cm, plus a voxel.
-        let joints = |p: &[f64; 8]| {
-            let poses = model.part_poses(&placement, p);
-            [1, 3].map(|i| {
-                poses[i].origin_cm
-                    + poses[i].rotation * DVec3::new(0.0, 0.0, -model.skeleton.forearm_cm)
-            })
-        };
+        let joints = |p: &[f64; 8]| wrists(&model, &placement, p);
         let tolerance = config.step_deg.to_radians()
             * (model.skeleton.upper_arm_cm + model.skeleton.forearm_cm)
             + grid.voxel_cm;
@@ -119,16 +126,7 @@ fn fit_recovers_a_known_pose_from_the_models_own_voxels_within_one_step() {
 fn a_forearm_started_the_wrong_way_round_is_found_from_the_other_twists() {
     // A bent elbow with its twist 70 deg off: the model forearm lies nowhere near the true
     // one, so the local search alone has nothing to climb; the fit's other twists find it.
-    let model = ArmModel {
-        torso: TorsoMode::Fixed,
-        ..ArmModel::default()
-    };
-    let placement = TorsoPlacement::default();
-    let grid = Grid {
-        origin_cm: [-80.0, -80.0, -30.0],
-        voxel_cm: 1.0,
-        dims: [160, 160, 130],
-    };
+    let (model, placement, grid) = arms_only();
     let config = FitConfig::default();
     let truth = [40.0, 30.0, -10.0, 100.0, 50.0, 25.0, 10.0, 90.0];
     let voxels = voxelise(&model, &placement, &truth, &grid);
@@ -136,17 +134,10 @@ fn a_forearm_started_the_wrong_way_round_is_found_from_the_other_twists() {
     let mut start = truth;
     start[2] += 70.0;
     start[6] -= 70.0;
-    let wrists = |p: &[f64; 8]| {
-        let poses = model.part_poses(&placement, p);
-        [1, 3].map(|i| {
-            poses[i].origin_cm
-                + poses[i].rotation * DVec3::new(0.0, 0.0, -model.skeleton.forearm_cm)
-        })
-    };
     let off = |p: &[f64; 8]| {
-        wrists(p)
+        wrists(&model, &placement, p)
             .iter()
-            .zip(wrists(&truth))
+            .zip(wrists(&model, &placement, &truth))
             .map(|(a, b)| (*a - b).length())
             .fold(0.0, f64::max)
     };
