@@ -9,12 +9,10 @@ use crate::engine::pose::{
 use crate::engine::score::FrameScorer;
 use crate::engine::voxel::VoxelSet;
 
-/// What counts as one unit of torso motion for the stay penalty: what moves the trunk's
+/// What counts as one unit of torso motion for the stay penalty: what moves the body's
 /// surface by about 1 cm. Position 1 cm; yaw 4 deg (the shoulder girdle's ends, 14 cm out);
-/// lean 3 deg (the trunk's middle, 17 cm above the waist; the head above it has a tilt of
-/// its own). With 1 deg, as if the head top were what leans, a dancer bending forward 2.5
-/// deg a frame was held 13 to 15 deg behind, the shoulders 12 cm off (05_02 frames 120-134).
-const STAY_UNITS: [f64; TORSO_PARAM_COUNT] = [1.0, 1.0, 1.0, 4.0, 3.0, 3.0];
+/// lean 1 deg (the head top, 70 cm above the waist).
+const STAY_UNITS: [f64; TORSO_PARAM_COUNT] = [1.0, 1.0, 1.0, 4.0, 1.0, 1.0];
 
 /// Coordinate descent of the torso's 6 parameters on its own score (module docs), then the
 /// head's tilt on the placed trunk ([`fit_head`]), then the 6 again in fine steps with the
