@@ -16,17 +16,17 @@ use crate::engine::lens::solve_camera_lens;
 use crate::engine::project::ProjectCamera;
 use crate::engine::snap;
 
-/// One camera's lens solve: the lens, when solved, and a line saying how it went.
-struct Solved1 {
-    camera: usize,
-    lens: Option<Intrinsics>,
-    line: String,
+/// What a lens solve found: the lenses by camera index, and a line per camera (and per
+/// skipped picture) saying how it went.
+struct LensSolves {
+    lenses: Vec<(usize, Intrinsics)>,
+    report: Vec<String>,
 }
 
 /// The lens solve from every camera's board pictures, off the UI thread.
 #[derive(Default)]
 pub struct LensSolver {
-    job: Option<Job<Vec<Solved1>>>,
+    job: Option<Job<LensSolves>>,
     /// What the last solve said, a line per camera (and per skipped picture).
     report: Vec<String>,
 }
@@ -45,13 +45,9 @@ impl LensSolver {
             self.job = None;
             match result {
                 Ok(solved) => {
-                    self.report = solved.iter().map(|s| s.line.clone()).collect();
-                    let lenses: Vec<(usize, Intrinsics)> = solved
-                        .iter()
-                        .filter_map(|s| Some((s.camera, s.lens?)))
-                        .collect();
-                    if !lenses.is_empty() {
-                        command = Command::SetLenses(lenses);
+                    self.report = solved.report;
+                    if !solved.lenses.is_empty() {
+                        command = Command::SetLenses(solved.lenses);
                     }
                 }
                 Err(e) => self.report = vec![e],
@@ -90,7 +86,10 @@ impl LensSolver {
         let path = doc.path.clone();
         self.job = Some(Job::start("solving lenses", move |ctx| {
             let total = cameras.len();
-            let mut out = Vec::new();
+            let mut out = LensSolves {
+                lenses: Vec::new(),
+                report: Vec::new(),
+            };
             for (done, &i) in cameras.iter().enumerate() {
                 if ctx.cancel_flag().load(std::sync::atomic::Ordering::Relaxed) {
                     return Err("lens solve cancelled; nothing changed".into());
@@ -98,36 +97,23 @@ impl LensSolver {
                 ctx.progress(done, total);
                 let solve = solve_camera_lens(&project, &path, i);
                 let name = &solve.camera;
-                let skipped: Vec<String> = solve
-                    .skipped
-                    .iter()
-                    .map(|s| format!("{name}: skipped {}: {}", s.image, s.reason))
-                    .collect();
-                let (lens, line) = match &solve.result {
-                    Ok(r) => (
-                        Some(r.intrinsics),
-                        format!(
+                match &solve.result {
+                    Ok(r) => {
+                        let k = r.intrinsics;
+                        out.lenses.push((i, k));
+                        out.report.push(format!(
                             "{name}: {} of {} pictures, RMS {:.3} px; fx {:.1} fy {:.1} px, k1 {:.4}",
-                            r.intrinsics.images,
-                            solve.images,
-                            r.intrinsics.rms_px,
-                            r.intrinsics.fx,
-                            r.intrinsics.fy,
-                            r.intrinsics.k1
-                        ),
-                    ),
-                    Err(e) => (None, format!("{name}: not solved: {e}")),
-                };
-                out.push(Solved1 {
-                    camera: i,
-                    lens,
-                    line,
-                });
-                out.extend(skipped.into_iter().map(|line| Solved1 {
-                    camera: i,
-                    lens: None,
-                    line,
-                }));
+                            k.images, solve.images, k.rms_px, k.fx, k.fy, k.k1
+                        ));
+                    }
+                    Err(e) => out.report.push(format!("{name}: not solved: {e}")),
+                }
+                out.report.extend(
+                    solve
+                        .skipped
+                        .iter()
+                        .map(|s| format!("{name}: skipped {}: {}", s.image, s.reason)),
+                );
             }
             ctx.progress(total, total);
             Ok(out)

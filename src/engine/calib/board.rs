@@ -78,6 +78,29 @@ pub struct Markers {
     pub size: f64,
 }
 
+impl Markers {
+    /// Bit cells across a marker: its dictionary's bits and a one-bit border on each side
+    /// (OpenCV's `borderBits`, 1 on virtually every board).
+    pub fn cells(&self) -> usize {
+        self.dictionary.0.marker_size() + 2
+    }
+}
+
+impl BoardSpec {
+    /// The detector's description of this board, when it carries markers.
+    pub fn charuco_spec(&self) -> Option<calib_targets::charuco::CharucoBoardSpec> {
+        let markers = self.markers?;
+        let [cols, rows] = self.squares();
+        Some(calib_targets::charuco::CharucoBoardSpec::new(
+            rows,
+            cols,
+            self.square_cm as f32,
+            markers.size as f32,
+            markers.dictionary.0,
+        ))
+    }
+}
+
 impl Default for Markers {
     /// OpenCV's ChArUco sample: 4 x 4 bit markers, 70 % of the square.
     fn default() -> Self {
@@ -151,9 +174,9 @@ pub enum BoardMiss {
 /// Finds the board of `spec` in a grey image: its labelled corners, or why not (none found,
 /// or a chessboard larger than `spec`: a mislabelled grid or another board).
 pub fn find_board(gray: &GrayImage, spec: &BoardSpec) -> Result<Vec<BoardCorner>, BoardMiss> {
-    match spec.markers {
-        None => find_chessboard(gray, spec),
-        Some(markers) => find_charuco(gray, spec, &markers),
+    match (spec.markers, spec.charuco_spec()) {
+        (Some(markers), Some(board)) => find_charuco(gray, spec, &markers, &board),
+        _ => find_chessboard(gray, spec),
     }
 }
 
@@ -201,20 +224,10 @@ fn find_charuco(
     gray: &GrayImage,
     spec: &BoardSpec,
     markers: &Markers,
+    board: &calib_targets::charuco::CharucoBoardSpec,
 ) -> Result<Vec<BoardCorner>, BoardMiss> {
-    use calib_targets::{
-        charuco::{CharucoBoardSpec, CharucoParams},
-        detect,
-    };
-    let [cols, rows] = spec.squares();
-    let board = CharucoBoardSpec::new(
-        rows,
-        cols,
-        spec.square_cm as f32,
-        markers.size as f32,
-        markers.dictionary.0,
-    );
-    let detection = detect::detect_charuco_best(gray, &CharucoParams::sweep_for_board(&board))
+    use calib_targets::{charuco::CharucoParams, detect};
+    let detection = detect::detect_charuco_best(gray, &CharucoParams::sweep_for_board(board))
         .map_err(|_| BoardMiss::NotFound(spec.kind()))?;
     let square = spec.square_cm as f32;
     let found: Vec<([i32; 2], DVec2)> = detection

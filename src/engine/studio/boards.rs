@@ -1,7 +1,8 @@
-//! Where the studio's board is held for each camera's lens calibration: a chessboard 1 to 1.8 m
-//! in front of the camera (a ChArUco board where its markers can be read), tilted 20 to 45 degrees about an axis that turns from image to image,
-//! rolled up to 20 degrees, its centre spread over the picture (corners and edges included,
-//! where the lens distortion shows). The whole sheet stays in the image.
+//! Where the studio's board is held for each camera's lens calibration: a chessboard 1 to
+//! 1.8 m in front of the camera (a ChArUco board where its markers can be read), tilted 20 to
+//! 45 degrees about an axis that turns from image to image, rolled up to 20 degrees, its
+//! centre spread over the picture (corners and edges included, where the lens distortion
+//! shows). The whole sheet stays in the image.
 
 use glam::{DQuat, DVec2, DVec3};
 use rand::{Rng, SeedableRng};
@@ -105,7 +106,7 @@ fn distance_range_cm(camera: &Camera, spec: &BoardSpec) -> (f64, f64) {
     };
     let k = camera.decomposition().k;
     let focal_px = 0.5 * (k[(0, 0)] + k[(1, 1)]);
-    let bit_cm = spec.square_cm * markers.size / (markers.dictionary.0.marker_size() + 2) as f64;
+    let bit_cm = spec.square_cm * markers.size / markers.cells() as f64;
     (
         focal_px * bit_cm / MARKER_BIT_PX.1,
         focal_px * bit_cm / MARKER_BIT_PX.0,

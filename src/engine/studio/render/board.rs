@@ -11,7 +11,7 @@ use image::RgbImage;
 use rayon::prelude::*;
 
 use super::{CameraRenderer, RenderSettings, quantise};
-use crate::engine::calib::board::{BoardSpec, Markers};
+use crate::engine::calib::board::BoardSpec;
 use crate::engine::camera::Ray;
 use crate::engine::studio::noise::{gaussian_noise, image_key};
 
@@ -42,20 +42,24 @@ enum Patch {
     Bit(i64, i64, usize, usize),
 }
 
-/// Bit cells across a marker: its dictionary's bits and a one-bit border on each side.
-fn marker_cells(markers: &Markers) -> usize {
-    markers.dictionary.0.marker_size() + 2
-}
-
-/// The ChArUco markers' codes by square, row by row (`None`: a black square).
-fn marker_codes(spec: &BoardSpec, markers: &Markers) -> Vec<Option<u64>> {
+/// The ChArUco markers' codes by square, row by row (`None`: no marker), placed as the
+/// detector's own board description places them.
+fn marker_codes(spec: &BoardSpec) -> Vec<Option<u64>> {
     let [cols, rows] = spec.squares().map(|n| n as usize);
-    let codes = markers.dictionary.0.codes();
     let mut by_square = vec![None; cols * rows];
-    // OpenCV's layout: (0, 0) black, the white squares numbered row by row.
-    let white = (0..rows).flat_map(|r| (0..cols).map(move |c| (c, r)));
-    for (id, (c, r)) in white.filter(|(c, r)| (c + r) % 2 == 1).enumerate() {
-        by_square[r * cols + c] = codes.get(id).copied();
+    let Some(board) = spec
+        .charuco_spec()
+        .and_then(|b| calib_targets::charuco::CharucoBoard::new(b).ok())
+    else {
+        return by_square;
+    };
+    let codes = board.spec().dictionary.codes();
+    for id in 0..board.marker_count() {
+        if let (Some(cell), Some(&code)) = (board.marker_position(id as u32), codes.get(id))
+            && let Some(slot) = by_square.get_mut(cell.v as usize * cols + cell.u as usize)
+        {
+            *slot = Some(code);
+        }
     }
     by_square
 }
@@ -125,7 +129,7 @@ impl PlacedBoard {
             Some(m) if (a + b).rem_euclid(2) == 1 => {
                 let local = uv / s - DVec2::new(a as f64, b as f64);
                 let start = 0.5 * (1.0 - m.size);
-                let cells = marker_cells(&m);
+                let cells = m.cells();
                 let cell = |t: f64| {
                     let k = ((t - start) / m.size * cells as f64).floor();
                     (0.0..cells as f64).contains(&k).then_some(k as usize)
@@ -146,7 +150,7 @@ fn bit_is_ink(spec: &BoardSpec, codes: &[Option<u64>], a: i64, b: i64, i: usize,
     let Some(markers) = spec.markers else {
         return false;
     };
-    let cells = marker_cells(&markers);
+    let cells = markers.cells();
     if i == 0 || j == 0 || i == cells - 1 || j == cells - 1 {
         return true;
     }
@@ -173,10 +177,7 @@ impl CameraRenderer {
         };
         let paper = self.lighting.shade(PAPER, facing);
         let ink = self.lighting.shade(INK, facing);
-        let codes = board
-            .spec
-            .markers
-            .map_or_else(Vec::new, |m| marker_codes(&board.spec, &m));
+        let codes = marker_codes(&board.spec);
         let shade = |patch: Patch, background: DVec3| match patch {
             Patch::Off => background,
             Patch::Square(a, b) if (a + b).rem_euclid(2) == 0 => ink,
