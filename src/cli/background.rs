@@ -54,7 +54,20 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         );
     }
     let mut project = Project::load(&args.project)?;
-    let pipeline = FramePipeline::new(project.clone(), &args.project)?;
+    // The plate replaces the backgrounds: one deleted or moved (the user starting over)
+    // must not stop the command that makes it again.
+    let mut without_lost = project.clone();
+    for camera in &mut without_lost.cameras {
+        if camera
+            .images
+            .background
+            .as_deref()
+            .is_some_and(|b| !Project::resolve(&args.project, b).is_file())
+        {
+            camera.images.background = None;
+        }
+    }
+    let pipeline = FramePipeline::new(without_lost, &args.project)?;
     let options = CleanPlateOptions {
         frames: args.frames,
         iterations: args.iterations,

@@ -111,10 +111,10 @@ where
         return Err(0);
     }
     if wants_json(&args) {
-        println!(
-            "{}",
+        say(&format!(
+            "{}\n",
             serde_json::json!({ "error": argument_error_text(&e) })
-        );
+        ));
     } else {
         let _ = e.print();
     }
@@ -162,21 +162,30 @@ pub fn run(command: Command) -> i32 {
     }
 }
 
+/// Writes `text` to stdout. A reader that closed the pipe early (`voxarm ... | head`) has
+/// taken what it wanted: the rest is dropped instead of panicking as `print!` does; the work
+/// itself is done and saved by then, so the exit code stays the outcome's.
+fn say(text: &str) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    let _ = out.write_all(text.as_bytes()).and_then(|()| out.flush());
+}
+
 /// Prints a subcommand's outcome: the JSON object (or `{"error"}`) with `--json`, text otherwise.
 fn report(json: bool, outcome: anyhow::Result<Outcome>) -> i32 {
     match outcome {
         Ok(outcome) => {
             if json {
-                println!("{}", outcome.json);
+                say(&format!("{}\n", outcome.json));
             } else {
-                print!("{}", outcome.text);
+                say(&outcome.text);
             }
             outcome.exit_code
         }
         Err(e) => {
             let message = chain_text(&e);
             if json {
-                println!("{}", serde_json::json!({ "error": message }));
+                say(&format!("{}\n", serde_json::json!({ "error": message })));
             } else {
                 eprintln!("error: {message}");
             }

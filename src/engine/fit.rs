@@ -67,6 +67,17 @@ pub struct FitConfig {
     /// on the board route, 5.1 to 5.8 at 1 to 4): a trunk that wobbles makes the arm angles,
     /// taken in its frame, noisy.
     pub torso_stay_samples: f64,
+    /// The arms' motion prior in tracking: moving an arm angle one unit (the frame's
+    /// acceleration allowance, `filter.arm_accel_deg_s2` times the frame time squared: 6 deg
+    /// at 30 fps) away from where its search started (the filter's prediction) costs this
+    /// share of the arm's score, growing with the square. 0.01: a joint that really moved
+    /// two units beyond its prediction (the clips' 99th percentile) pays 0.04, where the
+    /// evidence of a limb gone from the predicted place is several tenths; a forearm that
+    /// flips 50 deg of twist onto a phantom for a hundredth more evidence pays 0.7.
+    /// Measured on two renders (seeds 1 and 2) of the 8 BAR clips: lost frames 131 with no
+    /// prior, 95 at 0.002, 96 at 0.005, 71 at 0.01, 73 at 0.02, 115 at 0.04 (the damped
+    /// arms lag the fast ones). 0 turns it off; `voxarm pose` never uses it.
+    pub arm_stay: f64,
     /// First step of a wide arm search (deg) and how many steps it reaches each way.
     pub wide_step_deg: f64,
     pub wide_reach: usize,
@@ -99,6 +110,7 @@ impl Default for FitConfig {
             torso_coarse_step_cm: 4.0,
             torso_rounds: 3,
             torso_stay_samples: 8.0,
+            arm_stay: 0.01,
             wide_step_deg: 20.0,
             wide_reach: 4,
             global_step_deg: 15.0,
@@ -131,13 +143,17 @@ impl FitResult {
 }
 
 /// What to search in one frame.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FitOptions {
     /// Per arm (left, right): search wide instead of near the start (the tracker does not:
     /// it re-acquires a lost arm by the global search).
     pub wide: [bool; 2],
     /// Keep the torso at the start's placement even when the model tracks it.
     pub hold_torso: bool,
+    /// The tracker's unit of arm motion from one frame to the next (deg): with it, moving an
+    /// arm's angle away from the start costs [`FitConfig::arm_stay`] per squared unit (the
+    /// start is the filter's prediction, so this is its prior); `None`: only ties are broken.
+    pub arm_unit_deg: Option<f64>,
 }
 
 /// Penalty per squared degree away from the start: breaks ties, never outweighs a voxel.
@@ -163,6 +179,8 @@ struct ArmSearch<'s, 'a> {
     base: BodyPose,
     /// Voxels already accounted for (two-sided criterion).
     explained: Option<&'s VoxelSet>,
+    /// The motion prior: its centre (the frame's start) and cost per squared degree.
+    prior: Option<([f64; 4], f64)>,
 }
 
 impl ArmSearch<'_, '_> {
@@ -208,7 +226,15 @@ impl ArmSearch<'_, '_> {
             .zip(&self.start)
             .map(|(a, s)| (a - s).powi(2))
             .sum();
-        value - STAY_PENALTY * moved
+        let prior = self.prior.map_or(0.0, |(centre, per_deg2)| {
+            per_deg2
+                * arm
+                    .iter()
+                    .zip(&centre)
+                    .map(|(a, c)| (a - c).powi(2))
+                    .sum::<f64>()
+        });
+        value - STAY_PENALTY * moved - prior
     }
 
     /// Coarse-to-fine search over the parameters `dims` (indices into the arm's 4): `reach`
@@ -337,6 +363,7 @@ fn arm_search<'s, 'a>(
         limits: scorer.model.limits_deg.per_arm(),
         base,
         explained,
+        prior: None,
     }
 }
 
@@ -366,8 +393,19 @@ pub fn fit_with(
     }
     let two_sided = config.criterion == Criterion::TwoSided;
     let torso_explained = two_sided.then(|| scorer.torso_explained(&base.placement));
-    let search =
-        |side: Side, base: BodyPose, explained| arm_search(scorer, config, side, base, explained);
+    let centre = base.params_deg;
+    let arm_stay = config.arm_stay;
+    let prior = |side: Side| {
+        options
+            .arm_unit_deg
+            .filter(|&u| u > 0.0)
+            .map(|u| (arm_of(&centre, side), arm_stay / (u * u)))
+    };
+    let search = |side: Side, base: BodyPose, explained| {
+        let mut s = arm_search(scorer, config, side, base, explained);
+        s.prior = prior(side);
+        s
+    };
     let wide = |side: Side| options.wide[usize::from(side == Side::Right)];
     let (left, right) = rayon::join(
         || search(Side::Left, base, torso_explained.as_ref()).run(wide(Side::Left)),
@@ -397,7 +435,8 @@ pub fn fit_with(
                 placement: base.placement,
                 params_deg: params,
             };
-            let s = arm_search(scorer, config, side, current, Some(&explained));
+            let mut s = arm_search(scorer, config, side, current, Some(&explained));
+            s.prior = prior(side);
             let mut arm = s.start;
             s.polish(&mut arm);
             params[side.offset()..side.offset() + 4].copy_from_slice(&arm);

@@ -15,11 +15,11 @@ use super::calib_formats::voxarm;
 use super::identifiability::{clip_config, shared_data};
 use super::track::calibrate;
 
-/// The target: every shoulder, elbow and wrist within this of the truth (cm).
+/// The target: every shoulder, elbow and wrist within this of the truth (cm), on the
+/// demo and on every real-motion clip. Measured 4.75 cm at worst (005_03, which leans and
+/// looks down on its first frame); 5.5 cm on renders an earlier session made of the same
+/// clips, whose image noise differed. The margin is thin; the assertion is the target itself.
 const TARGET_CM: f64 = 5.0;
-/// What the real-motion clips are held to: measured 5.4 cm at worst (the wave clip's
-/// shoulder: the studio bends the spine, the model's torso is rigid), the target is 5.
-const CLIP_BOUND_CM: f64 = 6.0;
 
 fn render(dir: &Path, config: &StudioConfig) -> Project {
     let _ = std::fs::remove_dir_all(dir);
@@ -88,7 +88,7 @@ fn the_automatic_pose_finds_every_joint_of_each_real_motion_clip() {
         report.len()
     );
     for (clip, worst) in &report {
-        assert!(*worst <= CLIP_BOUND_CM, "{clip}: {worst:.2} cm");
+        assert!(*worst <= TARGET_CM, "{clip}: {worst:.2} cm");
     }
 }
 

@@ -327,3 +327,87 @@ fn carve_writes_the_masks_and_a_skin_coloured_hull() {
     assert_eq!(skin + other, colours.len());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_reader_that_closes_the_pipe_early_gets_no_panic() {
+    // `voxarm ... | head -c 1`: the reader is gone before voxarm writes. `print!` panics
+    // ("failed printing to stdout: Broken pipe") and exits 101; voxarm drops the rest and
+    // keeps its own exit code.
+    let dir = scratch("pipe");
+    let project = example_project(&dir);
+    for (args, code) in [
+        (vec!["set", s(&project), "fit.step_deg=1", "--json"], 0),
+        (vec!["carve", "/no/such/project.json", "--json"], 1),
+    ] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_voxarm"))
+            .args(&args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let output = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(!stderr.contains("panicked"), "voxarm {args:?}: {stderr}");
+        assert_eq!(
+            output.status.code(),
+            Some(code),
+            "voxarm {args:?}: {stderr}"
+        );
+    }
+}
+
+#[test]
+fn background_makes_the_plate_again_after_the_old_one_was_deleted() {
+    // A user who deleted the backgrounds to start over: `voxarm background` must not need
+    // the files it is about to replace. The studio's own empty-room pictures are the truth.
+    // The person walks (131_01, followed), so every pixel is free in some frames; a person who
+    // stands still through the take is the background as far as any plate can tell.
+    let Some(data) = crate::identifiability::shared_data() else {
+        return;
+    };
+    let dir = scratch("plate-again");
+    let config = StudioConfig {
+        board_views: 0,
+        ..crate::identifiability::clip_config(&data.join("mocap/cmu_131/131_01.bvh"), 150)
+    };
+    studio::generate(&config, &dir, &|_, _| {}, &AtomicBool::new(false)).unwrap();
+    let path = dir.join("project.json");
+    let project = calibrate(&path);
+    let mut truth = Vec::new();
+    for cam in &project.cameras {
+        let file = Project::resolve(&path, cam.images.background.as_deref().unwrap());
+        truth.push(image::open(&file).unwrap().to_rgb8());
+        std::fs::remove_file(&file).unwrap();
+    }
+    let (code, json) = voxarm(&["background", s(&path), "--frames", "12"]);
+    assert_eq!(code, Some(0), "{json}");
+    let after = Project::load(&path).unwrap();
+    for (cam, truth) in after.cameras.iter().zip(&truth) {
+        let file = Project::resolve(&path, cam.images.background.as_deref().unwrap());
+        let plate = image::open(&file).unwrap().to_rgba8();
+        let (mut known, mut close) = (0usize, 0usize);
+        for (p, t) in plate.pixels().zip(truth.pixels()) {
+            if p[3] == 0 {
+                continue; // never seen free: the cutter takes it as foreground
+            }
+            known += 1;
+            let off = (0..3).map(|c| p[c].abs_diff(t[c])).max().unwrap();
+            close += usize::from(off <= PLATE_LEVELS);
+        }
+        let share = close as f64 / known.max(1) as f64;
+        let total = f64::from(plate.width() * plate.height());
+        println!(
+            "{}: {:.2} % of the plate within {PLATE_LEVELS} levels of the empty room, {:.2} % never free",
+            cam.name,
+            100.0 * share,
+            100.0 * (1.0 - known as f64 / total)
+        );
+        assert!(share > 0.99, "{}: {share:.4}", cam.name);
+    }
+}
+
+/// A plate pixel agrees with the empty room within this (8-bit levels): the studio's noise
+/// (sigma 2 levels) over a median of at least a few free frames, well under the difference
+/// threshold a person must pass.
+const PLATE_LEVELS: u8 = 8;

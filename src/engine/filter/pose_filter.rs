@@ -85,6 +85,18 @@ impl PoseFilterConfig {
         config
     }
 
+    /// How far an arm angle may move in one frame beyond what its velocity carries it (deg):
+    /// [`Self::arm_accel_deg_s2`] times the frame time squared (6 deg at 30 fps), or
+    /// [`DEFAULT_ARM_ACCEL_DEG_S2`]'s without one; 30 fps where the rate is unknown.
+    pub fn arm_unit_deg(&self, fps: f64) -> f64 {
+        let fps = if fps.is_finite() && fps > 0.0 {
+            fps
+        } else {
+            30.0
+        };
+        self.arm_accel_deg_s2.unwrap_or(DEFAULT_ARM_ACCEL_DEG_S2) / (fps * fps)
+    }
+
     /// [`Self::max_predict_s`] in frames at `fps` (at least one).
     pub fn max_predict_frames(&self, fps: f64) -> usize {
         (self.max_predict_s * fps).ceil().max(1.0) as usize

@@ -135,6 +135,7 @@ pub fn auto_pose(
             let options = FitOptions {
                 wide: [false; 2],
                 hold_torso: !options.torso_observable,
+                arm_unit_deg: None,
             };
             // Twice: the torso's refinement with the arms riding on it moves it in small
             // steps, and the second pass starts where the first one stopped.

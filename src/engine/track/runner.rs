@@ -30,6 +30,8 @@ pub(super) struct Runner {
     low_run: [usize; 2],
     /// Per arm, consecutive frames with a confidence under [`REACQUIRE_BELOW`].
     doubt_run: [usize; 2],
+    /// The fit's unit of arm motion a frame ([`FitOptions::arm_unit_deg`]).
+    arm_unit_deg: f64,
     pub(super) frames: Vec<TrackFrame>,
     pub(super) fit_ms: Vec<f64>,
     pub(super) filter_ms: Vec<f64>,
@@ -73,6 +75,7 @@ impl Runner {
             last_fit: pose,
             low_run: [0; 2],
             doubt_run: [0; 2],
+            arm_unit_deg: config.arm_unit_deg(fps),
             frames: Vec::new(),
             fit_ms: Vec::new(),
             filter_ms: Vec::new(),
@@ -116,6 +119,7 @@ impl Runner {
         let options = FitOptions {
             wide: [false; 2],
             hold_torso,
+            arm_unit_deg: Some(self.arm_unit_deg),
         };
         let mut result = fit::fit_with(scorer, &start, &project.fit, options);
         if !hold_torso && model.torso == TorsoMode::Tracked {
