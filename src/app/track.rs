@@ -325,7 +325,13 @@ impl TrackPanel {
             egui::Slider::new(&mut fit.step_deg, 0.25..=4.0)
                 .text("Angle step (°)")
                 .logarithmic(true),
-        );
+        )
+        .on_hover_text("The search's final step: the quantisation of the fitted angles.");
+        ui.add(egui::Slider::new(&mut fit.arm_stay, 0.0..=0.05).text("Arm motion prior"))
+            .on_hover_text(
+                "Share of an arm's score that moving an angle one frame's acceleration \
+                 allowance away from the prediction costs (0: off).",
+            );
         if fit != doc.project.fit {
             command = Command::SetFit(fit);
         }

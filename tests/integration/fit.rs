@@ -157,3 +157,44 @@ fn a_forearm_started_the_wrong_way_round_is_found_from_the_other_twists() {
     );
     assert!(err < 2.0, "{err}: {:?}", result.params_deg);
 }
+
+#[test]
+fn the_arm_motion_prior_keeps_a_forearm_from_flipping_onto_a_phantom() {
+    // The hull holds the true left forearm with its hand cut off (a silhouette error) and, 50
+    // deg of twist away, a phantom forearm whole. From the true pose (the prediction), the
+    // fit without the prior takes the phantom, which explains more; with the tracker's prior
+    // (a unit of 6 deg: 30 fps) the flip costs far more than the phantom's gain.
+    let (model, placement, grid) = arms_only();
+    let config = FitConfig::default();
+    let truth = [40.0, 30.0, -10.0, 100.0, 50.0, 25.0, 10.0, 90.0];
+    let mut phantom = truth;
+    phantom[2] += 50.0;
+    let hand = wrists(&model, &placement, &truth)[0];
+    let mut voxels = voxelise(&model, &placement, &phantom, &grid);
+    for v in voxelise(&model, &placement, &truth, &grid).indices() {
+        if grid.center_of_index(v).distance(hand) > 8.0 {
+            voxels.insert(v);
+        }
+    }
+    let scorer = FrameScorer::new(&model, grid, &voxels, &voxels);
+    let start = BodyPose {
+        placement,
+        params_deg: truth,
+    };
+    let twist = |unit: Option<f64>| {
+        let options = fit::FitOptions {
+            arm_unit_deg: unit,
+            ..fit::FitOptions::default()
+        };
+        fit::fit_with(&scorer, &start, &config, options).params_deg[2]
+    };
+    let (free, held) = (twist(None), twist(Some(6.0)));
+    println!(
+        "left twist: {free:.0} deg without the prior, {held:.0} with it (truth -10, phantom 40)"
+    );
+    assert!(
+        (free - phantom[2]).abs() < 10.0,
+        "without the prior: {free}"
+    );
+    assert!((held - truth[2]).abs() < 10.0, "with the prior: {held}");
+}
