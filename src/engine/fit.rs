@@ -394,12 +394,11 @@ pub fn fit_with(
     let two_sided = config.criterion == Criterion::TwoSided;
     let torso_explained = two_sided.then(|| scorer.torso_explained(&base.placement));
     let centre = base.params_deg;
-    let arm_stay = config.arm_stay;
     let prior = |side: Side| {
         options
             .arm_unit_deg
             .filter(|&u| u > 0.0)
-            .map(|u| (arm_of(&centre, side), arm_stay / (u * u)))
+            .map(|u| (arm_of(&centre, side), config.arm_stay / (u * u)))
     };
     let search = |side: Side, base: BodyPose, explained| {
         let mut s = arm_search(scorer, config, side, base, explained);

@@ -75,12 +75,12 @@ impl PoseFilterConfig {
     /// ([`Self::arm_accel_deg_s2`]).
     pub fn at_frame_rate(&self, fps: f64) -> Self {
         let mut config = self.clone();
-        if let (Some(accel), SigmaV::FromResiduals { min_deg, .. }) =
+        if let (Some(_), SigmaV::FromResiduals { min_deg, .. }) =
             (self.arm_accel_deg_s2, &mut config.filter.sigma_v)
             && fps.is_finite()
             && fps > 0.0
         {
-            *min_deg = accel / (fps * fps);
+            *min_deg = self.arm_unit_deg(fps);
         }
         config
     }
