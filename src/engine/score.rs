@@ -30,6 +30,7 @@
 //! unmatched.
 
 use std::borrow::Cow;
+use std::sync::Mutex;
 
 use glam::{DMat3, DVec3};
 use serde::{Deserialize, Serialize};
@@ -179,7 +180,13 @@ pub struct FrameScorer<'a> {
     trunk: Lattices,
     head: Lattices,
     shell: Lattices,
+    /// The last placements' [`Self::torso_explained`]: a frame asks for the same placement
+    /// several times (the start, the fit, the confidence, the re-acquisition check).
+    explained_cache: Mutex<Vec<(TorsoPlacement, VoxelSet)>>,
 }
+
+/// Placements whose torso voxels a scorer keeps.
+const EXPLAINED_CACHE: usize = 3;
 
 impl<'a> FrameScorer<'a> {
     /// `hull`: every carved voxel; `arm_voxels`: the voxels an arm must explain (the skin voxels
@@ -245,6 +252,7 @@ impl<'a> FrameScorer<'a> {
             trunk,
             head,
             shell,
+            explained_cache: Mutex::new(Vec::new()),
         }
     }
 
@@ -416,6 +424,23 @@ impl<'a> FrameScorer<'a> {
     /// The hull voxels the torso at `placement` accounts for (its parts grown by
     /// [`EXPLAINED_MARGIN_CM`]).
     pub fn torso_explained(&self, placement: &TorsoPlacement) -> VoxelSet {
+        // A poisoned lock only means another thread panicked mid-update: rasterise again.
+        if let Ok(cache) = self.explained_cache.lock()
+            && let Some((_, set)) = cache.iter().find(|(p, _)| p == placement)
+        {
+            return set.clone();
+        }
+        let set = self.rasterise_torso(placement);
+        if let Ok(mut cache) = self.explained_cache.lock() {
+            if cache.len() >= EXPLAINED_CACHE {
+                cache.remove(0);
+            }
+            cache.push((*placement, set.clone()));
+        }
+        set
+    }
+
+    fn rasterise_torso(&self, placement: &TorsoPlacement) -> VoxelSet {
         let r_inv = placement.world_from_torso_rotation().transpose();
         let head = placement.head_rotation();
         let o = DVec3::from(placement.position_cm);

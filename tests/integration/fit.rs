@@ -198,3 +198,41 @@ fn the_arm_motion_prior_keeps_a_forearm_from_flipping_onto_a_phantom() {
     );
     assert!((held - truth[2]).abs() < 10.0, "with the prior: {held}");
 }
+
+#[test]
+fn the_torso_voxels_a_scorer_keeps_are_those_of_the_placement_asked_for() {
+    // The scorer keeps the last placements' torso voxels: every answer, kept or not, must be
+    // what a fresh scorer rasterises for that placement, also once a placement has been
+    // pushed out by newer ones.
+    let (model, _, grid) = arms_only();
+    let mut hull = VoxelSet::new(grid.len());
+    for v in 0..grid.len() {
+        hull.insert(v);
+    }
+    let placements: Vec<TorsoPlacement> = [0.0, 20.0, 40.0, 60.0]
+        .iter()
+        .map(|&yaw_deg| TorsoPlacement {
+            yaw_deg,
+            lean_forward_deg: yaw_deg / 4.0,
+            ..TorsoPlacement::default()
+        })
+        .collect();
+    let kept = FrameScorer::new(&model, grid, &hull, &hull);
+    let fresh =
+        |p: &TorsoPlacement| FrameScorer::new(&model, grid, &hull, &hull).torso_explained(p);
+    let expected: Vec<VoxelSet> = placements.iter().map(fresh).collect();
+    assert!(
+        expected.windows(2).all(|w| w[0] != w[1]),
+        "the placements must explain different voxels for this test to tell them apart"
+    );
+    for round in 0..2 {
+        for order in [[0, 1, 0, 2], [3, 0, 3, 1]] {
+            for i in order {
+                assert!(
+                    kept.torso_explained(&placements[i]) == expected[i],
+                    "round {round}: placement {i} answered with another placement's voxels"
+                );
+            }
+        }
+    }
+}
