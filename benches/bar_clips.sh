@@ -2,7 +2,10 @@
 # The real-motion table of the README: every clip of ../shared/data/mocap/BAR_CLIPS rendered
 # by the studio with the person followed (--bvh-root full, 150 frames), calibrated from the
 # simulated clicks and tracked with the project's defaults, Kalman on and off.
-# Usage: benches/bar_clips.sh [OUT_DIR]   (prints one JSON line per clip)
+# Usage: benches/bar_clips.sh [OUT_DIR]   (prints one JSON line per clip and run, then the
+# lost frames summed per run). Which frames a run loses depends on the image noise, so compare
+# a change over more than one render: STUDIO_ARGS="--seed 2 --board-views 0" renders another
+# (the README's second render).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-/tmp/voxarm-bar}
@@ -15,10 +18,12 @@ while read -r clip; do
     name=$(basename "$clip" .bvh)
     dir="$out/$name"
     rm -rf "$dir"
-    "$bin" studio --out "$dir" --bvh "$mocap/$clip" --bvh-root full --frames 150 > /dev/null
+    # shellcheck disable=SC2086  # STUDIO_ARGS is a list of options
+    "$bin" studio --out "$dir" --bvh "$mocap/$clip" --bvh-root full --frames 150 \
+        ${STUDIO_ARGS:-} > /dev/null
     "$bin" calibrate "$dir/project.json" > /dev/null
     "$bin" track "$dir/project.json" --kalman both --out "$dir/poses.json" --json \
-        | python3 -c "
+        | tee "$dir/track.json" | python3 -c "
 import json, sys
 d = json.load(sys.stdin)
 for r in d['runs']:
@@ -27,3 +32,15 @@ for r in d['runs']:
         'waist': r['torso_err_cm']['mean'], 'ms': r['ms_per_frame'], 'faults': d.get('fault_frames', 0)}))
 "
 done < "$mocap/BAR_CLIPS"
+python3 - "$out" "$mocap/BAR_CLIPS" <<'PY'
+import json, os, sys
+total = {}
+names = [os.path.basename(l.strip())[:-len('.bvh')] for l in open(sys.argv[2]) if l.strip()]
+for name in names:
+    path = os.path.join(sys.argv[1], name, 'track.json')
+    if os.path.exists(path):
+        for r in json.load(open(path))['runs']:
+            key = 'on' if r['kalman'] else 'off'
+            total[key] = total.get(key, 0) + r['lost_frames']
+print(json.dumps({'lost_frames_total': total}))
+PY
