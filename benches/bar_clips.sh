@@ -13,14 +13,14 @@ mocap=../shared/data/mocap
 cargo build --release --no-default-features --features cli -q
 bin=target/release/voxarm
 mkdir -p "$out"
+read -ra studio_args <<< "${STUDIO_ARGS:-}"
 while read -r clip; do
     [ -n "$clip" ] || continue
     name=$(basename "$clip" .bvh)
     dir="$out/$name"
     rm -rf "$dir"
-    # shellcheck disable=SC2086  # STUDIO_ARGS is a list of options
     "$bin" studio --out "$dir" --bvh "$mocap/$clip" --bvh-root full --frames 150 \
-        ${STUDIO_ARGS:-} > /dev/null
+        "${studio_args[@]}" > /dev/null
     "$bin" calibrate "$dir/project.json" > /dev/null
     "$bin" track "$dir/project.json" --kalman both --out "$dir/poses.json" --json \
         | tee "$dir/track.json" | python3 -c "
@@ -35,12 +35,10 @@ done < "$mocap/BAR_CLIPS"
 python3 - "$out" "$mocap/BAR_CLIPS" <<'PY'
 import json, os, sys
 total = {}
-names = [os.path.basename(l.strip())[:-len('.bvh')] for l in open(sys.argv[2]) if l.strip()]
+names = [os.path.splitext(os.path.basename(l.strip()))[0] for l in open(sys.argv[2]) if l.strip()]
 for name in names:
-    path = os.path.join(sys.argv[1], name, 'track.json')
-    if os.path.exists(path):
-        for r in json.load(open(path))['runs']:
-            key = 'on' if r['kalman'] else 'off'
-            total[key] = total.get(key, 0) + r['lost_frames']
-print(json.dumps({'lost_frames_total': total}))
+    for r in json.load(open(os.path.join(sys.argv[1], name, 'track.json')))['runs']:
+        key = 'on' if r['kalman'] else 'off'
+        total[key] = total.get(key, 0) + r['lost_frames']
+print(json.dumps({'lost_frames_total': total, 'clips': len(names)}))
 PY

@@ -39,6 +39,7 @@ use super::model::{ArmModel, Part, PartPose};
 use super::pose::{PARAM_COUNT, Side, TorsoPlacement};
 use super::voxel::{Grid, VoxelSet};
 
+mod explained;
 mod index;
 
 pub use index::HullIndex;
@@ -180,13 +181,16 @@ pub struct FrameScorer<'a> {
     trunk: Lattices,
     head: Lattices,
     shell: Lattices,
-    /// The last placements' [`Self::torso_explained`]: a frame asks for the same placement
-    /// several times (the start, the fit, the confidence, the re-acquisition check).
+    /// The torso voxels of the last [`TORSO_SETS_KEPT`] placements rasterised
+    /// ([`Self::torso_explained`]). Valid for the scorer's life: they depend only on the
+    /// placement, the model's body and the hull, none of which a scorer changes.
     explained_cache: Mutex<Vec<(TorsoPlacement, VoxelSet)>>,
 }
 
-/// Placements whose torso voxels a scorer keeps.
-const EXPLAINED_CACHE: usize = 3;
+/// Placements whose torso voxels a scorer keeps: a tracked frame asks for its start's, its
+/// fit's (again for the confidence and the re-acquisition check) and its output's, which the
+/// filter moves; a fourth would only lengthen the scan of a list compared by value.
+const TORSO_SETS_KEPT: usize = 3;
 
 impl<'a> FrameScorer<'a> {
     /// `hull`: every carved voxel; `arm_voxels`: the voxels an arm must explain (the skin voxels
@@ -419,88 +423,6 @@ impl<'a> FrameScorer<'a> {
                     .is_some_and(|v| self.hull.contains(v))
             })
             .count()
-    }
-
-    /// The hull voxels the torso at `placement` accounts for (its parts grown by
-    /// [`EXPLAINED_MARGIN_CM`]).
-    pub fn torso_explained(&self, placement: &TorsoPlacement) -> VoxelSet {
-        // A poisoned lock only means another thread panicked mid-update: rasterise again.
-        if let Ok(cache) = self.explained_cache.lock()
-            && let Some((_, set)) = cache.iter().find(|(p, _)| p == placement)
-        {
-            return set.clone();
-        }
-        let set = self.rasterise_torso(placement);
-        if let Ok(mut cache) = self.explained_cache.lock() {
-            if cache.len() >= EXPLAINED_CACHE {
-                cache.remove(0);
-            }
-            cache.push((*placement, set.clone()));
-        }
-        set
-    }
-
-    fn rasterise_torso(&self, placement: &TorsoPlacement) -> VoxelSet {
-        let r_inv = placement.world_from_torso_rotation().transpose();
-        let head = placement.head_rotation();
-        let o = DVec3::from(placement.position_cm);
-        let mut set = VoxelSet::new(self.hull.len());
-        // Below the trunk (the legs, most of a standing person's hull) nothing is the
-        // torso's: one dot product rejects it.
-        let up = placement.world_from_torso_rotation() * DVec3::Z;
-        let lowest = self.model.body.trunk.z_cm[0] - EXPLAINED_MARGIN_CM;
-        for (&v, &c) in self.index.occupied.iter().zip(&self.index.centres) {
-            let d = c - o;
-            if d.dot(up) < lowest {
-                continue;
-            }
-            if self
-                .model
-                .body
-                .contains(r_inv * d, EXPLAINED_MARGIN_CM, &head)
-            {
-                set.insert(v as usize);
-            }
-        }
-        set
-    }
-
-    /// What the `side` arm of a pose must not claim: `torso` (the torso's voxels,
-    /// [`Self::torso_explained`]) and the other arm's voxels.
-    pub fn explained_for_arm(
-        &self,
-        torso: &VoxelSet,
-        side: Side,
-        placement: &TorsoPlacement,
-        params_deg: &[f64; PARAM_COUNT],
-    ) -> VoxelSet {
-        let mut set = torso.clone();
-        let poses = self.model.part_poses(placement, params_deg);
-        self.add_arm_explained(&mut set, side.other(), &poses);
-        set
-    }
-
-    /// Adds the hull voxels inside one arm's parts (at their poses) to `set`.
-    pub fn add_arm_explained(&self, set: &mut VoxelSet, side: Side, poses: &[PartPose; 4]) {
-        let parts = arm_parts(side);
-        // Each part's bounding box first: most of the hull is far from an arm.
-        let boxes = parts.map(|p| {
-            let pose = &poses[p as usize];
-            let r = self.model.radii_cm(p)[0].max(self.model.radii_cm(p)[1]);
-            let a = pose.origin_cm;
-            let b = pose.origin_cm + pose.rotation * DVec3::new(0.0, 0.0, -self.model.length_cm(p));
-            (a.min(b) - DVec3::splat(r), a.max(b) + DVec3::splat(r))
-        });
-        for (&v, &c) in self.index.occupied.iter().zip(&self.index.centres) {
-            let hit = parts.iter().zip(&boxes).any(|(&p, (lo, hi))| {
-                c.cmpge(*lo).all()
-                    && c.cmple(*hi).all()
-                    && self.model.part_contains(p, &poses[p as usize], c)
-            });
-            if hit {
-                set.insert(v as usize);
-            }
-        }
     }
 
     /// Eq. 6 per part, in [`Part::ALL`] order: the share of its samples (inside the grid)

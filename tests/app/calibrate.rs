@@ -7,7 +7,9 @@ use egui_kittest::kittest::Queryable;
 use voxarm::app::Panel;
 use voxarm::engine::project::Project;
 
-use super::common::{click_at, harness, project_copy, show_panel, studio_dir, wait_until};
+use super::common::{
+    click_at, harness, project_copy, show_panel, studio_dir, wait_for_edit, wait_until,
+};
 
 /// Screen positions are f32 points: a round trip image px -> screen -> image px at a few
 /// hundred px loses ~1e-4 px; a hundred times that is still far below a pixel.
@@ -111,7 +113,7 @@ fn clicking_the_image_places_the_selected_point() {
 
     // Unsnap puts it back where it was clicked (one undoable edit).
     harness.get_by_label("Unsnap").click();
-    harness.run();
+    wait_for_edit(&mut harness);
     let app = harness.state();
     let cam = &app.doc.as_ref().expect("loaded").project.cameras[0];
     let click = cam
@@ -139,7 +141,7 @@ fn delete_removes_a_click() {
         .next()
         .expect("a placed point has a Delete button")
         .click();
-    harness.run();
+    wait_for_edit(&mut harness);
     let after = &harness
         .state()
         .doc
@@ -180,9 +182,9 @@ fn save_writes_the_edited_clicks_and_keeps_a_backup() {
         .next()
         .expect("a placed point has a Delete button")
         .click();
-    harness.run();
+    wait_for_edit(&mut harness);
     harness.get_by_label("Save").click();
-    harness.run();
+    wait_for_edit(&mut harness);
     let saved = Project::load(&path).unwrap();
     assert_eq!(saved.cameras[0].correspondences.len() + 1, before);
     let backup = Project::load(&voxarm::engine::fsutil::backup_path(&path)).unwrap();

@@ -88,6 +88,19 @@ pub fn wait_until(
     harness.run();
 }
 
+/// Steps the UI until an edit's work has landed: no calibration solve running and the frame
+/// worker current. On a loaded machine that outlasts `Harness::run`'s few steps, whose
+/// spinner would then fail it.
+pub fn wait_for_edit(harness: &mut Harness<'_, WorkbenchApp>) {
+    wait_until(harness, "the edit's solve and frame", |app| {
+        app.frame_is_current()
+            && app
+                .doc
+                .as_ref()
+                .is_some_and(|d| (0..d.project.cameras.len()).all(|c| !d.is_solving(c)))
+    });
+}
+
 /// Waits until the frame worker has processed the current frame of the current project.
 pub fn wait_for_frame(harness: &mut Harness<'_, WorkbenchApp>) {
     wait_until(harness, "the frame worker", WorkbenchApp::frame_is_current);

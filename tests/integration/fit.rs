@@ -203,8 +203,14 @@ fn the_arm_motion_prior_keeps_a_forearm_from_flipping_onto_a_phantom() {
 fn the_torso_voxels_a_scorer_keeps_are_those_of_the_placement_asked_for() {
     // The scorer keeps the last placements' torso voxels: every answer, kept or not, must be
     // what a fresh scorer rasterises for that placement, also once a placement has been
-    // pushed out by newer ones.
-    let (model, _, grid) = arms_only();
+    // pushed out by newer ones. A hull filling a grid around the torso explains a different
+    // set for every placement.
+    let model = ArmModel::default();
+    let grid = Grid {
+        origin_cm: [-45.0, -45.0, -15.0],
+        voxel_cm: 1.0,
+        dims: [90, 90, 95],
+    };
     let mut hull = VoxelSet::new(grid.len());
     for v in 0..grid.len() {
         hull.insert(v);
@@ -217,14 +223,21 @@ fn the_torso_voxels_a_scorer_keeps_are_those_of_the_placement_asked_for() {
             ..TorsoPlacement::default()
         })
         .collect();
+    // Four placements asked once each of a scorer that keeps three: all rasterised afresh.
+    let fresh = FrameScorer::new(&model, grid, &hull, &hull);
+    let expected: Vec<VoxelSet> = placements
+        .iter()
+        .map(|p| fresh.torso_explained(p))
+        .collect();
+    for i in 0..expected.len() {
+        for j in i + 1..expected.len() {
+            assert!(
+                expected[i] != expected[j],
+                "placements {i} and {j} explain the same voxels: the test could not tell them apart"
+            );
+        }
+    }
     let kept = FrameScorer::new(&model, grid, &hull, &hull);
-    let fresh =
-        |p: &TorsoPlacement| FrameScorer::new(&model, grid, &hull, &hull).torso_explained(p);
-    let expected: Vec<VoxelSet> = placements.iter().map(fresh).collect();
-    assert!(
-        expected.windows(2).all(|w| w[0] != w[1]),
-        "the placements must explain different voxels for this test to tell them apart"
-    );
     for round in 0..2 {
         for order in [[0, 1, 0, 2], [3, 0, 3, 1]] {
             for i in order {
