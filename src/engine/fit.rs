@@ -221,20 +221,10 @@ impl ArmSearch<'_, '_> {
             Criterion::Paper => c.ratio(),
             Criterion::TwoSided => c.two_sided(&self.config.weights),
         };
-        let moved: f64 = arm
-            .iter()
-            .zip(&self.start)
-            .map(|(a, s)| (a - s).powi(2))
-            .sum();
         let prior = self.prior.map_or(0.0, |(centre, per_deg2)| {
-            per_deg2
-                * arm
-                    .iter()
-                    .zip(&centre)
-                    .map(|(a, c)| (a - c).powi(2))
-                    .sum::<f64>()
+            per_deg2 * squared_deg2(arm, &centre)
         });
-        value - STAY_PENALTY * moved - prior
+        value - STAY_PENALTY * squared_deg2(arm, &self.start) - prior
     }
 
     /// Coarse-to-fine search over the parameters `dims` (indices into the arm's 4): `reach`
@@ -365,6 +355,11 @@ fn arm_search<'s, 'a>(
         explained,
         prior: None,
     }
+}
+
+/// Squared distance between two arms' angles (deg^2).
+fn squared_deg2(a: &[f64; 4], b: &[f64; 4]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum()
 }
 
 fn arm_of(params: &[f64; PARAM_COUNT], side: Side) -> [f64; 4] {
