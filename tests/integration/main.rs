@@ -2,6 +2,7 @@
 
 mod auto_pose;
 mod bad_inputs;
+mod bend;
 mod calib;
 mod calib_formats;
 mod carve;

@@ -7,6 +7,13 @@
 //! filter on (a prediction overshoots when a motion stops), from the previous pose with it
 //! off. The fit places the torso, then the arms ([`fit`]).
 //!
+//! **A trunk left behind**: the fit's torso search is a local descent, which a person bending
+//! over fast can outrun (the trunk lags and the arms follow it off). The chest's shape is
+//! tried as a second start where its yaw disagrees by [`CHEST_YAW_MIN_DEG`]; a frame whose
+//! trunk scores [`TORSO_DROP`] under the median of the last [`TORSO_HISTORY_S`] is fitted
+//! again from the start leant [`LEAN_RESTART_STEPS`] coarse steps forward and back, and the
+//! pose with the higher whole-body score stands.
+//!
 //! With the filter on, every parameter has its AR(h) Kalman filter, the torso's 6 included.
 //! An arm with a low-match part (eq. 6 under the threshold) gives no measurement and its
 //! prediction stands; a frame without a hull (too few usable cameras) lets every prediction
@@ -47,7 +54,10 @@ pub mod metrics;
 mod runner;
 
 pub use runner::FrameInput;
-pub use runner::{CHEST_YAW_MIN_DEG, REACQUIRE_AFTER_FRAMES, REACQUIRE_BELOW, REACQUIRE_MARGIN};
+pub use runner::{
+    CHEST_YAW_MIN_DEG, LEAN_RESTART_STEPS, REACQUIRE_AFTER_FRAMES, REACQUIRE_BELOW,
+    REACQUIRE_MARGIN, TORSO_DROP, TORSO_HISTORY_S,
+};
 use runner::{Found, Runner};
 
 #[derive(Debug, thiserror::Error)]

@@ -32,6 +32,10 @@ pub(super) struct Runner {
     doubt_run: [usize; 2],
     /// The fit's unit of arm motion a frame ([`FitOptions::arm_unit_deg`]).
     arm_unit_deg: f64,
+    /// The trunk's score of each fitted frame, and how many of the last ones judge the next
+    /// ([`TORSO_HISTORY_S`] at the frame rate).
+    torso_scores: Vec<f64>,
+    torso_history: usize,
     pub(super) frames: Vec<TrackFrame>,
     pub(super) fit_ms: Vec<f64>,
     pub(super) filter_ms: Vec<f64>,
@@ -76,6 +80,8 @@ impl Runner {
             low_run: [0; 2],
             doubt_run: [0; 2],
             arm_unit_deg: config.arm_unit_deg(fps),
+            torso_scores: Vec::new(),
+            torso_history: ((TORSO_HISTORY_S * fps).round() as usize).max(3),
             frames: Vec::new(),
             fit_ms: Vec::new(),
             filter_ms: Vec::new(),
@@ -137,6 +143,25 @@ impl Runner {
                     result = other;
                 }
             }
+            // A trunk that scores well under its recent frames has been left behind (a person
+            // bending over faster than the descent's basin follows): the whole frame again
+            // from the start leant forward and back, the head counter-tilted so that it keeps
+            // its place, and the better pose wins.
+            if self.torso_doubtful(scorer.torso_score(&result.placement, true)) {
+                let lean = LEAN_RESTART_STEPS * 2.0 * project.fit.torso_coarse_step_cm;
+                for dir in [-1.0, 1.0] {
+                    let mut leant = start;
+                    leant.placement.lean_forward_deg += dir * lean;
+                    leant.placement.head_tilt_deg[0] -= dir * lean;
+                    model.clamp_torso(&mut leant.placement);
+                    let other = fit::fit_with(scorer, &leant, &project.fit, options);
+                    if other.score > result.score {
+                        result = other;
+                    }
+                }
+            }
+            self.torso_scores
+                .push(scorer.torso_score(&result.placement, true));
         }
         let found = self.reacquire(scorer, &project.fit, result, max_low);
         self.fit_ms.push(t.elapsed().as_secs_f64() * 1e3);
@@ -155,6 +180,17 @@ impl Runner {
                 _ => frame::arm_confidence(scorer, &project.fit, &output),
             };
         }
+    }
+
+    /// Whether the trunk's score of this frame lies [`TORSO_DROP`] under the median of its
+    /// last [`TORSO_HISTORY_S`] (no judgement before half of that is seen).
+    fn torso_doubtful(&self, score: f64) -> bool {
+        let n = self.torso_scores.len();
+        if n < self.torso_history / 2 {
+            return false;
+        }
+        let mut recent = self.torso_scores[n.saturating_sub(self.torso_history)..].to_vec();
+        score < super::median(&mut recent) - TORSO_DROP
     }
 
     /// The global search for each arm that is due (module docs), on the frame's fit.
@@ -337,3 +373,19 @@ pub const REACQUIRE_AFTER_FRAMES: usize = 2;
 /// How much higher the global search's whole-arm score must be to replace the tracked arm: a
 /// tenth of the arm's samples, well above the noise of a silhouette's rim.
 pub const REACQUIRE_MARGIN: f64 = 0.1;
+
+/// How far the doubtful trunk's restarts lean, in the torso search's coarsest angle steps
+/// (twice [`FitConfig::torso_coarse_step_cm`] degrees; 12 deg by default): one and a half
+/// steps put the start past the basin the first descent sat in, and within a step of a trunk
+/// the first descent left 12 to 18 deg behind (measured on a dancer bending over, CMU 05_02).
+pub const LEAN_RESTART_STEPS: f64 = 1.5;
+
+/// How much under its recent median the trunk's score must fall (a share of the trunk's
+/// samples) for the restarts: a trunk in place moves its score by less from frame to frame
+/// (on the demo it falls at most 0.004 under; on real-motion clips 0.01 under in 3 to 6 % of
+/// the frames, which then cost two more fits).
+pub const TORSO_DROP: f64 = 0.01;
+
+/// The stretch of recent frames whose median trunk score is the yardstick (s): long enough
+/// that a lag of a few frames does not lower it, short enough to follow a person turning.
+pub const TORSO_HISTORY_S: f64 = 0.5;
