@@ -13,7 +13,7 @@ use voxarm::engine::track::{self, frame, metrics};
 
 use super::calib_formats::voxarm;
 use super::identifiability::{clip_config, shared_data};
-use super::track::calibrate;
+use super::track::{calibrate, track_runs};
 
 /// The target: every shoulder, elbow and wrist within this of the truth (cm), on the
 /// demo and on every real-motion clip. Measured 4.75 cm at worst (005_03, which leans and
@@ -99,15 +99,7 @@ fn a_wrong_first_pose_is_recovered_within_a_few_frames() {
     let path = dir.join("project.json");
     let truth = Truth::load(&dir.join("truth.json")).unwrap();
     let lost_after = |project: &Project, from: usize| {
-        let pipeline = FramePipeline::new(project.clone(), &path).unwrap();
-        let runs = track::track(
-            &pipeline,
-            &project.filter,
-            track::KalmanRuns::On,
-            &|_, _| {},
-            &AtomicBool::new(false),
-        )
-        .unwrap();
+        let runs = track_runs(project.clone(), &path, track::KalmanRuns::On).unwrap();
         let frames: Vec<_> = runs[0]
             .frames
             .iter()

@@ -6,13 +6,12 @@
 
 use std::sync::atomic::AtomicBool;
 
-use voxarm::engine::pipeline::FramePipeline;
 use voxarm::engine::studio;
 use voxarm::engine::studio::truth::Truth;
 use voxarm::engine::track::{self, metrics};
 
 use super::identifiability::{clip_config, shared_data};
-use super::track::calibrate;
+use super::track::{calibrate, track_runs};
 
 /// The render of the README's second table (another noise seed, the cameras from clicks).
 const SEED: u64 = 2;
@@ -39,16 +38,7 @@ fn a_trunk_bending_over_fast_is_followed() {
     let path = dir.join("project.json");
     let project = calibrate(&path);
     let truth = Truth::load(&dir.join("truth.json")).unwrap();
-    let filter = project.filter.clone();
-    let pipeline = FramePipeline::new(project, &path).unwrap();
-    let runs = track::track(
-        &pipeline,
-        &filter,
-        track::KalmanRuns::On,
-        &|_, _| {},
-        &AtomicBool::new(false),
-    )
-    .unwrap();
+    let runs = track_runs(project, &path, track::KalmanRuns::On).unwrap();
     let shared = metrics::shared_low_match(&runs);
     let on = metrics::evaluate(&runs[0], &truth, &shared);
     // The trunk's forward lean against the truth's through the bend.

@@ -8,11 +8,12 @@ use std::process::Command;
 use std::sync::atomic::AtomicBool;
 
 use serde_json::Value;
-use voxarm::engine::pipeline::FramePipeline;
 use voxarm::engine::project::Project;
 use voxarm::engine::studio::truth::Truth;
 use voxarm::engine::studio::{self, StudioConfig};
 use voxarm::engine::track::{self, metrics};
+
+use super::track::track_runs;
 
 fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("voxarm-test-{name}-{}", std::process::id()));
@@ -139,16 +140,7 @@ fn a_project_from_plain_image_folders_calibrates_carves_and_tracks_like_the_demo
     // Checked against the truth the project never saw.
     let project = Project::load(&mine).unwrap();
     let voxel = project.grid.voxel_cm;
-    let filter = project.filter.clone();
-    let pipeline = FramePipeline::new(project, &mine).unwrap();
-    let runs = track::track(
-        &pipeline,
-        &filter,
-        track::KalmanRuns::On,
-        &|_, _| {},
-        &AtomicBool::new(false),
-    )
-    .unwrap();
+    let runs = track_runs(project, &mine, track::KalmanRuns::On).unwrap();
     let truth = Truth::load(&studio_dir.join("truth.json")).unwrap();
     let m = metrics::evaluate(&runs[0], &truth, &metrics::shared_low_match(&runs));
     println!("footage project, kalman on: {m:?}");

@@ -7,7 +7,25 @@ use voxarm::engine::pipeline::FramePipeline;
 use voxarm::engine::project::Project;
 use voxarm::engine::studio::truth::Truth;
 use voxarm::engine::studio::{self, StudioConfig};
-use voxarm::engine::track::{self, TrackError, metrics};
+use voxarm::engine::track::{self, TrackError, TrackRun, metrics};
+
+/// Tracks `project` (its file at `path`) with the runs asked, no progress shown, never
+/// cancelled.
+pub(crate) fn track_runs(
+    project: Project,
+    path: &Path,
+    runs: track::KalmanRuns,
+) -> Result<Vec<TrackRun>, TrackError> {
+    let filter = project.filter.clone();
+    let pipeline = FramePipeline::new(project, path).unwrap();
+    track::track(
+        &pipeline,
+        &filter,
+        runs,
+        &|_, _| {},
+        &AtomicBool::new(false),
+    )
+}
 
 pub(crate) fn calibrate(path: &Path) -> Project {
     let mut project = Project::load(path).unwrap();
@@ -34,16 +52,7 @@ fn tracking_the_default_demo_meets_the_accuracy_targets() {
     let path = dir.join("project.json");
     let project = calibrate(&path);
     let voxel = project.grid.voxel_cm;
-    let filter = project.filter.clone();
-    let pipeline = FramePipeline::new(project, &path).unwrap();
-    let runs = track::track(
-        &pipeline,
-        &filter,
-        track::KalmanRuns::Both,
-        &|_, _| {},
-        &AtomicBool::new(false),
-    )
-    .unwrap();
+    let runs = track_runs(project, &path, track::KalmanRuns::Both).unwrap();
     let truth = Truth::load(&dir.join("truth.json")).unwrap();
     let shared = metrics::shared_low_match(&runs);
     let on = metrics::evaluate(&runs[0], &truth, &shared);
@@ -88,15 +97,7 @@ fn tracking_the_default_demo_meets_the_accuracy_targets() {
     let mut paper = Project::load(&path).unwrap();
     paper.carve.volume = voxarm::engine::carve::ArmVolume::Silhouette;
     paper.model.torso = voxarm::engine::body::TorsoMode::Fixed;
-    let pipeline = FramePipeline::new(paper, &path).unwrap();
-    let runs = track::track(
-        &pipeline,
-        &filter,
-        track::KalmanRuns::Both,
-        &|_, _| {},
-        &AtomicBool::new(false),
-    )
-    .unwrap();
+    let runs = track_runs(paper, &path, track::KalmanRuns::Both).unwrap();
     let shared = metrics::shared_low_match(&runs);
     let on = metrics::evaluate(&runs[0], &truth, &shared);
     let off = metrics::evaluate(&runs[1], &truth, &shared);
@@ -133,29 +134,12 @@ fn tracking_bad_input_gives_typed_errors() {
     studio::generate(&config, &dir, &|_, _| {}, &AtomicBool::new(false)).unwrap();
     let path = dir.join("project.json");
     let mut project = calibrate(&path);
-    let filter = project.filter.clone();
     // One frame: nothing after the initial frame.
-    let pipeline = FramePipeline::new(project.clone(), &path).unwrap();
-    let err = track::track(
-        &pipeline,
-        &filter,
-        track::KalmanRuns::On,
-        &|_, _| {},
-        &AtomicBool::new(false),
-    )
-    .unwrap_err();
+    let err = track_runs(project.clone(), &path, track::KalmanRuns::On).unwrap_err();
     assert!(matches!(err, TrackError::NoFrames { .. }), "{err}");
     // No initial pose.
     project.initial_pose = None;
-    let pipeline = FramePipeline::new(project.clone(), &path).unwrap();
-    let err = track::track(
-        &pipeline,
-        &filter,
-        track::KalmanRuns::On,
-        &|_, _| {},
-        &AtomicBool::new(false),
-    )
-    .unwrap_err();
+    let err = track_runs(project.clone(), &path, track::KalmanRuns::On).unwrap_err();
     assert!(matches!(err, TrackError::NoInitialPose), "{err}");
     // An initial pose outside the joint limits is refused when the project loads.
     let mut text = std::fs::read_to_string(&path).unwrap();

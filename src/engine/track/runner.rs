@@ -2,6 +2,7 @@
 //! starting points, the per-arm counters of low and doubtful frames, and the re-acquisition
 //! of a lost arm (see the [parent module](super)).
 
+use std::collections::VecDeque;
 use std::time::Instant;
 
 use super::{TrackFrame, frame, joints_of, torso_observable};
@@ -32,9 +33,9 @@ pub(super) struct Runner {
     doubt_run: [usize; 2],
     /// The fit's unit of arm motion a frame ([`FitOptions::arm_unit_deg`]).
     arm_unit_deg: f64,
-    /// The trunk's score of each fitted frame, and how many of the last ones judge the next
-    /// ([`TORSO_HISTORY_S`] at the frame rate).
-    torso_scores: Vec<f64>,
+    /// The trunk's score of the last `torso_history` fitted frames ([`TORSO_HISTORY_S`] at
+    /// the frame rate), which judge the next.
+    torso_scores: VecDeque<f64>,
     torso_history: usize,
     pub(super) frames: Vec<TrackFrame>,
     pub(super) fit_ms: Vec<f64>,
@@ -80,7 +81,7 @@ impl Runner {
             low_run: [0; 2],
             doubt_run: [0; 2],
             arm_unit_deg: config.arm_unit_deg(fps),
-            torso_scores: Vec::new(),
+            torso_scores: VecDeque::new(),
             torso_history: ((TORSO_HISTORY_S * fps).round() as usize).max(3),
             frames: Vec::new(),
             fit_ms: Vec::new(),
@@ -147,7 +148,8 @@ impl Runner {
             // bending over faster than the descent's basin follows): the whole frame again
             // from the start leant forward and back, the head counter-tilted so that it keeps
             // its place, and the better pose wins.
-            if self.torso_doubtful(scorer.torso_score(&result.placement, true)) {
+            let mut torso_score = scorer.torso_score(&result.placement, true);
+            if self.torso_doubtful(torso_score) {
                 let lean = LEAN_RESTART_STEPS * 2.0 * project.fit.torso_coarse_step_cm;
                 for dir in [-1.0, 1.0] {
                     let mut leant = start;
@@ -157,11 +159,14 @@ impl Runner {
                     let other = fit::fit_with(scorer, &leant, &project.fit, options);
                     if other.score > result.score {
                         result = other;
+                        torso_score = scorer.torso_score(&result.placement, true);
                     }
                 }
             }
-            self.torso_scores
-                .push(scorer.torso_score(&result.placement, true));
+            if self.torso_scores.len() == self.torso_history {
+                self.torso_scores.pop_front();
+            }
+            self.torso_scores.push_back(torso_score);
         }
         let found = self.reacquire(scorer, &project.fit, result, max_low);
         self.fit_ms.push(t.elapsed().as_secs_f64() * 1e3);
@@ -185,11 +190,10 @@ impl Runner {
     /// Whether the trunk's score of this frame lies [`TORSO_DROP`] under the median of its
     /// last [`TORSO_HISTORY_S`] (no judgement before half of that is seen).
     fn torso_doubtful(&self, score: f64) -> bool {
-        let n = self.torso_scores.len();
-        if n < self.torso_history / 2 {
+        if self.torso_scores.len() < self.torso_history / 2 {
             return false;
         }
-        let mut recent = self.torso_scores[n.saturating_sub(self.torso_history)..].to_vec();
+        let mut recent: Vec<f64> = self.torso_scores.iter().copied().collect();
         score < super::median(&mut recent) - TORSO_DROP
     }
 
