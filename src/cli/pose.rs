@@ -12,6 +12,10 @@
 //!   pose's, +X).
 //! - `--joints FILE.json`: the pose from 3D joints (`{"joints_cm": [[S, E, W] left, [S, E,
 //!   W] right]}`, world cm) by inverse kinematics within the limits; prints the residuals.
+//! - `--marks FILE.json`: the same from the joints marked in the images (`{"frame": K,
+//!   "joints": {"left": {"shoulder": {"CAMERA": [u, v], ...}, "elbow": {...}, "wrist":
+//!   {...}}, "right": {...}}}`, pixels in two or more cameras each): each joint triangulated
+//!   with the project's calibration, its marks' disagreement printed in pixels.
 //! - `--frame K`: the frame to check (and, with an edit, the frame the pose belongs to).
 //! - `--model FILE.json`: the arm model (sizes and joint limits, see `assets/models/arm.json`).
 //!
@@ -27,6 +31,7 @@ use anyhow::Context;
 use serde_json::json;
 
 use super::Outcome;
+use crate::engine::calib::checks::triangulate;
 use crate::engine::carve::Hull;
 use crate::engine::fsutil;
 use crate::engine::model::ArmModel;
@@ -64,6 +69,10 @@ pub struct Args {
     /// Set the pose from 3D joints: {"joints_cm": [[S, E, W] left, [S, E, W] right]} (cm).
     #[arg(long, conflicts_with = "from")]
     pub joints: Option<PathBuf>,
+    /// Set the pose from joints marked in the images: {"frame": K, "joints": {"left":
+    /// {"shoulder": {"CAMERA": [u, v], ...}, "elbow": {...}, "wrist": {...}}, "right": {...}}}.
+    #[arg(long, conflicts_with_all = ["from", "joints", "auto"])]
+    pub marks: Option<PathBuf>,
     /// Replace the arm model with this file.
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -97,11 +106,123 @@ fn parse_position(s: &str) -> Result<[f64; 3], String> {
     <[f64; 3]>::try_from(values).map_err(|_| format!("'{s}' needs 3 numbers, X,Y,Z in cm"))
 }
 
+/// One joint's marks: camera name to pixel.
+type JointMarks = std::collections::BTreeMap<String, [f64; 2]>;
+
+/// A `--marks` file.
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MarksFile {
+    /// How the marks were made (free text, not read).
+    #[serde(default)]
+    #[allow(dead_code)]
+    about: Option<String>,
+    /// The frame the marks are of.
+    #[serde(default)]
+    frame: Option<usize>,
+    joints: SideMarks,
+}
+
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SideMarks {
+    left: ArmMarks,
+    right: ArmMarks,
+}
+
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ArmMarks {
+    shoulder: JointMarks,
+    elbow: JointMarks,
+    wrist: JointMarks,
+}
+
+/// Marked joints triangulated: the frame they are of, the joints (world cm, the `--joints`
+/// layout) and per joint the largest distance (px) from a mark to its triangulation's image.
+struct Triangulated {
+    frame: Option<usize>,
+    joints_cm: [[[f64; 3]; 3]; 2],
+    marks_px: [[f64; 3]; 2],
+}
+
+/// Reads a `--marks` file and triangulates every joint with the project's cameras.
+fn triangulate_marks(file: &std::path::Path, project: &Project) -> anyhow::Result<Triangulated> {
+    let text = fsutil::read_to_string(file)?;
+    let marks: MarksFile = serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{} is not a marks file: it needs \"joints\": {{\"left\": {{\"shoulder\": {{\"CAMERA\": [u, v], ...}}, \"elbow\": {{...}}, \"wrist\": {{...}}}}, \"right\": {{...}}}} (pixels), and may give \"frame\"",
+            file.display()
+        )
+    })?;
+    let cameras = project
+        .solved_cameras()
+        .context("--marks triangulates with the calibration: calibrate the project first (`voxarm calibrate`)")?;
+    let mut joints_cm = [[[0.0; 3]; 3]; 2];
+    let mut marks_px = [[0.0; 3]; 2];
+    for (s, (side, arm)) in [("left", &marks.joints.left), ("right", &marks.joints.right)]
+        .into_iter()
+        .enumerate()
+    {
+        for (j, (joint, views)) in [
+            ("shoulder", &arm.shoulder),
+            ("elbow", &arm.elbow),
+            ("wrist", &arm.wrist),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let mut pairs = Vec::with_capacity(views.len());
+            for (name, px) in views {
+                let Some(cam) = cameras.iter().find(|c| &c.name == name) else {
+                    anyhow::bail!(
+                        "{}: the {side} {joint} is marked in camera '{name}', which the project does not have; its cameras are {}",
+                        file.display(),
+                        cameras
+                            .iter()
+                            .map(|c| c.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    );
+                };
+                if !px.iter().all(|v| v.is_finite()) {
+                    anyhow::bail!(
+                        "{}: the {side} {joint}'s mark in '{name}' is not a pixel",
+                        file.display()
+                    );
+                }
+                pairs.push((cam, glam::DVec2::from(*px)));
+            }
+            let point = triangulate(&pairs).ok_or_else(|| {
+                anyhow::anyhow!(
+                    "{}: the {side} {joint} is marked in {} camera(s); mark it in two or more so it can be triangulated",
+                    file.display(),
+                    pairs.len()
+                )
+            })?;
+            joints_cm[s][j] = point.to_array();
+            marks_px[s][j] = pairs
+                .iter()
+                .map(|(cam, px)| {
+                    cam.project(point)
+                        .map_or(f64::INFINITY, |p| p.distance(*px))
+                })
+                .fold(0.0, f64::max);
+        }
+    }
+    Ok(Triangulated {
+        frame: marks.frame,
+        joints_cm,
+        marks_px,
+    })
+}
+
 /// The pose after the arguments' edits, not yet checked, and the joints' residuals (cm) when
-/// it came from `--joints`.
+/// it came from `--joints` or `--marks` (`marks`: the triangulated marks).
 fn edited_pose(
     args: &Args,
     project: &Project,
+    marks: Option<&Triangulated>,
 ) -> anyhow::Result<(InitialPose, Option<[[f64; 3]; 2]>)> {
     let mut pose = match &args.from {
         Some(file) => {
@@ -118,6 +239,7 @@ fn edited_pose(
             .unwrap_or_else(|| project.rest_pose(args.frame.unwrap_or(0))),
     };
     let mut residual = None;
+    let mut joints_cm = marks.map(|m| m.joints_cm);
     if let Some(file) = &args.joints {
         let text = fsutil::read_to_string(file)?;
         let joints: JointsFile = serde_json::from_str(&text).with_context(|| {
@@ -138,11 +260,14 @@ fn edited_pose(
                 file.display()
             );
         }
+        joints_cm = Some(joints.joints_cm);
+    }
+    if let Some(joints_cm) = joints_cm {
         let previous = BodyPose {
             placement: pose.placement,
             params_deg: pose.params_deg,
         };
-        let fit = frame::pose_from_joints(&project.model, &joints.joints_cm, &previous);
+        let fit = frame::pose_from_joints(&project.model, &joints_cm, &previous);
         pose.placement = fit.pose.placement;
         pose.params_deg = fit.pose.params_deg;
         residual = Some(fit.residual_cm);
@@ -156,7 +281,7 @@ fn edited_pose(
     if let Some(yaw) = args.yaw {
         pose.placement.yaw_deg = yaw;
     }
-    if let Some(frame) = args.frame {
+    if let Some(frame) = args.frame.or(marks.and_then(|m| m.frame)) {
         pose.frame = frame;
     }
     Ok((pose, residual))
@@ -168,13 +293,32 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         let model = ArmModel::load(file)?;
         project.model = model;
     }
+    let marks = match &args.marks {
+        Some(file) => Some(triangulate_marks(file, &project)?),
+        None => None,
+    };
+    if let (
+        Some(given),
+        Some(Triangulated {
+            frame: Some(marked),
+            ..
+        }),
+    ) = (args.frame, &marks)
+        && given != *marked
+    {
+        anyhow::bail!(
+            "the marks are of frame {marked} but --frame gives {given}; leave --frame out or mark that frame"
+        );
+    }
     let edits = args.from.is_some()
         || args.joints.is_some()
+        || marks.is_some()
         || !args.sets.is_empty()
         || args.position.is_some()
         || args.yaw.is_some();
     let check_frame = args
         .frame
+        .or(marks.as_ref().and_then(|m| m.frame))
         .or(project.initial_pose.map(|p| p.frame))
         .unwrap_or(0);
     if project.frame_count > 0 && check_frame >= project.frame_count {
@@ -206,7 +350,7 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     }
     let mut residual = None;
     if edits && !args.auto {
-        let (pose, r) = edited_pose(args, &project)?;
+        let (pose, r) = edited_pose(args, &project, marks.as_ref())?;
         residual = r;
         if !pose
             .params_deg
@@ -282,6 +426,15 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
             "no initial pose yet: set one with --set/--from or in the workbench's Pose panel\n",
         ),
     }
+    if let Some(m) = &marks {
+        for (side, r) in ["left", "right"].iter().zip(&m.marks_px) {
+            let _ = writeln!(
+                text,
+                "  {side} marks off their triangulation by up to: shoulder {:.1}, elbow {:.1}, wrist {:.1} px",
+                r[0], r[1], r[2]
+            );
+        }
+    }
     if let Some(r) = &residual {
         for (side, r) in ["left", "right"].iter().zip(r) {
             let _ = writeln!(
@@ -351,6 +504,10 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     }
     if let Some(e) = check_error {
         out["check_error"] = json!(e);
+    }
+    if let Some(m) = &marks {
+        out["marked_joints_cm"] = json!(m.joints_cm);
+        out["marks_px"] = json!(m.marks_px);
     }
     if let Some(r) = residual {
         out["residual_cm"] = json!(r);

@@ -204,6 +204,84 @@ fn the_pose_command_checks_a_pose_sets_one_from_joints_and_finds_one() {
             assert!(r.as_f64().unwrap() < 1.0, "{out}");
         }
     }
+    // The same joints marked in the images (the truth projected into every camera): the
+    // triangulation finds them again.
+    let cameras = voxarm::engine::project::Project::load(&project)
+        .unwrap()
+        .solved_cameras()
+        .unwrap();
+    let marked = |side: &str| {
+        let arm: serde_json::Map<String, serde_json::Value> = ["shoulder", "elbow", "wrist"]
+            .iter()
+            .map(|j| {
+                let point = glam::DVec3::from(t.joints_cm[&format!("{side}_{j}")]);
+                let views: serde_json::Map<String, serde_json::Value> = cameras
+                    .iter()
+                    .filter_map(|c| {
+                        let px = c.project(point)?;
+                        Some((c.name.clone(), serde_json::json!([px.x, px.y])))
+                    })
+                    .collect();
+                (j.to_string(), serde_json::Value::Object(views))
+            })
+            .collect();
+        serde_json::Value::Object(arm)
+    };
+    let marks = dir.join("marks.json");
+    let doc = serde_json::json!({"frame": 2, "joints": {"left": marked("left"), "right": marked("right")}});
+    std::fs::write(&marks, doc.to_string()).unwrap();
+    let (code, out) = voxarm(&["pose", p, "--marks", marks.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{out}");
+    assert_eq!(out["initial_pose"]["frame"], 2, "{out}");
+    // Per side (left, right) the shoulder's, elbow's and wrist's figure.
+    let all_under = |key: &str, limit: f64| {
+        let per_side: [[f64; 3]; 2] = serde_json::from_value(out[key].clone()).unwrap();
+        per_side.iter().flatten().all(|&v| v < limit)
+    };
+    assert!(all_under("marks_px", 0.1), "{out}");
+    assert!(all_under("residual_cm", 1.0), "{out}");
+    // Marks that cannot be triangulated, or name a camera the project lacks, or another
+    // frame than --frame: clear errors.
+    let mut one_view = doc.clone();
+    let first = cameras[0].name.clone();
+    one_view["joints"]["left"]["elbow"] =
+        serde_json::json!({ first.clone(): doc["joints"]["left"]["elbow"][&first].clone() });
+    std::fs::write(&marks, one_view.to_string()).unwrap();
+    let (code, out) = voxarm(&["pose", p, "--marks", marks.to_str().unwrap()]);
+    assert_eq!(code, Some(1));
+    assert!(
+        out["error"]
+            .as_str()
+            .unwrap()
+            .contains("left elbow is marked in 1 camera"),
+        "{out}"
+    );
+    let mut unknown = doc.clone();
+    unknown["joints"]["right"]["wrist"]["no_such_camera"] = serde_json::json!([1.0, 2.0]);
+    std::fs::write(&marks, unknown.to_string()).unwrap();
+    let (code, out) = voxarm(&["pose", p, "--marks", marks.to_str().unwrap()]);
+    assert_eq!(code, Some(1));
+    assert!(
+        out["error"].as_str().unwrap().contains("'no_such_camera'"),
+        "{out}"
+    );
+    std::fs::write(&marks, doc.to_string()).unwrap();
+    let (code, out) = voxarm(&[
+        "pose",
+        p,
+        "--marks",
+        marks.to_str().unwrap(),
+        "--frame",
+        "1",
+    ]);
+    assert_eq!(code, Some(1));
+    assert!(
+        out["error"]
+            .as_str()
+            .unwrap()
+            .contains("marks are of frame 2"),
+        "{out}"
+    );
     // A joints file of the wrong shape: a clear error, nothing saved.
     std::fs::write(&file, r#"{"joints_cm": [[1, 2, 3]]}"#).unwrap();
     let (code, out) = voxarm(&["pose", p, "--joints", file.to_str().unwrap()]);

@@ -1,8 +1,10 @@
 //! The real 4-camera take (`../shared/data/real/pose2sim_multiperson`) through the headless
 //! path of the README's worked example: `new` from the videos, `calib import --format
-//! qualisys`, a grid around the walkway, `background` from the sequence, `carve`. Checks what
-//! holds today: the hand-marked wrists (`tests/data/real_wrists.json`) agree with the imported
-//! calibration, and the carved hull holds every marked wrist. The tracking target of issue 13
+//! qualisys`, a grid around the walkway, `background` from the sequence, `carve`, and the
+//! first frame's pose set by hand (`pose --joints` from `tests/data/real_first_pose.json`).
+//! Checks what holds today: the hand-marked wrists (`tests/data/real_wrists.json`) and joints
+//! agree with the imported calibration, the carved hull holds every marked wrist, and the
+//! pose set from the marked joints reproduces them. The tracking target of issue 13
 //! (tracked wrists within 8 cm of the marks in 8 of 10 frames) is not met yet: the README
 //! gives the measured numbers.
 
@@ -22,6 +24,9 @@ const MARK_AGREEMENT_PX: f64 = 35.0;
 /// A marked wrist lies within this of a carved voxel's centre: a 2 cm voxel's half diagonal
 /// (1.7 cm) plus the marks' 2-3 cm.
 const WRIST_IN_HULL_CM: f64 = 5.0;
+/// The pose set from the marked joints reproduces each of them within this: the marks' 2-3 cm
+/// plus the model's fixed bone lengths and shoulder span against this man's (a few cm).
+const HAND_POSE_RESIDUAL_CM: f64 = 6.0;
 /// Share of the grid the hull may fill: the two people (~0.15 m^3 each with their silhouettes'
 /// blur) are ~5 % of the 2.5 x 2 x 2.3 m grid; a failed background would fill most of it.
 const MAX_HULL_SHARE: f64 = 0.08;
@@ -54,6 +59,17 @@ fn marks() -> Vec<WristMarks> {
     }
     out.sort_by_key(|m| m.0);
     out
+}
+
+/// Asserts that `views`' marks lie within [`MARK_AGREEMENT_PX`] of their triangulation
+/// `point`.
+fn assert_marks_agree(cameras: &[Camera], views: &[(String, [f64; 2])], point: DVec3, what: &str) {
+    for (name, px) in views {
+        let cam = cameras.iter().find(|c| &c.name == name).unwrap();
+        let p = cam.project(point).unwrap();
+        let off = p.distance(glam::DVec2::from(*px));
+        assert!(off < MARK_AGREEMENT_PX, "{what} {name}: {off:.1} px");
+    }
 }
 
 /// Least-squares (DLT) triangulation of pixels seen by `cameras`.
@@ -146,15 +162,7 @@ fn the_real_take_imports_carves_and_holds_the_marked_wrists() {
     let mut hulls = std::collections::BTreeMap::new();
     for (frame, side, views) in &marks {
         let wrist = triangulate(&cameras, views);
-        for (name, px) in views {
-            let cam = cameras.iter().find(|c| &c.name == name).unwrap();
-            let p = cam.project(wrist).unwrap();
-            let off = p.distance(glam::DVec2::from(*px));
-            assert!(
-                off < MARK_AGREEMENT_PX,
-                "frame {frame} {side} {name}: {off:.1} px"
-            );
-        }
+        assert_marks_agree(&cameras, views, wrist, &format!("frame {frame} {side}"));
         let hull = hulls
             .entry(*frame)
             .or_insert_with(|| pipeline.process(*frame).unwrap().1);
@@ -174,5 +182,38 @@ fn the_real_take_imports_carves_and_holds_the_marked_wrists() {
             nearest < WRIST_IN_HULL_CM,
             "frame {frame} {side}: {nearest:.1} cm"
         );
+    }
+
+    // The paper's start: the first frame's pose fitted by hand, here from joints marked in
+    // the images (`pose --marks`: triangulated, then inverse kinematics).
+    let marks_file = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/real_first_pose.json");
+    let (code, out) = voxarm(&["pose", s(&project), "--marks", s(&marks_file)]);
+    assert_eq!(code, Some(0), "{out}");
+    assert_eq!(out["frame"], 0, "{out}");
+    let marks_px: [[f64; 3]; 2] = serde_json::from_value(out["marks_px"].clone()).unwrap();
+    let residuals: [[f64; 3]; 2] = serde_json::from_value(out["residual_cm"].clone()).unwrap();
+    let marked: [[[f64; 3]; 3]; 2] =
+        serde_json::from_value(out["marked_joints_cm"].clone()).unwrap();
+    println!(
+        "pose from the marked joints: marks within {marks_px:?} px, joints off by {residuals:?} cm, ratios {}",
+        out["ratios"]
+    );
+    assert!(
+        marks_px.iter().flatten().all(|&px| px < MARK_AGREEMENT_PX),
+        "{marks_px:?}"
+    );
+    assert!(
+        residuals
+            .iter()
+            .flatten()
+            .all(|&r| r < HAND_POSE_RESIDUAL_CM),
+        "{residuals:?}"
+    );
+    // Its wrists are the frame's marked wrists (the engine undistorts, this file's DLT does not).
+    for (frame, side, views) in marks.iter().filter(|m| m.0 == 0) {
+        let wrist = triangulate(&cameras, views);
+        let s = usize::from(side == "right");
+        let off = wrist.distance(DVec3::from(marked[s][2]));
+        assert!(off < 1.0, "frame {frame} {side} wrist: {off:.2} cm");
     }
 }
