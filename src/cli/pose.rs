@@ -15,7 +15,8 @@
 //! - `--marks FILE.json`: the same from the joints marked in the images (`{"frame": K,
 //!   "joints": {"left": {"shoulder": {"CAMERA": [u, v], ...}, "elbow": {...}, "wrist":
 //!   {...}}, "right": {...}}}`, pixels in two or more cameras each): each joint triangulated
-//!   with the project's calibration, its marks' disagreement printed in pixels.
+//!   with the project's calibration, its marks' disagreement printed in pixels; the marks are
+//!   kept in the project (`pose_marks`) for the workbench's Pose panel.
 //! - `--frame K`: the frame to check (and, with an edit, the frame the pose belongs to).
 //! - `--model FILE.json`: the arm model (sizes and joint limits, see `assets/models/arm.json`).
 //!
@@ -31,9 +32,9 @@ use anyhow::Context;
 use serde_json::json;
 
 use super::Outcome;
-use crate::engine::calib::checks::triangulate;
 use crate::engine::carve::Hull;
 use crate::engine::fsutil;
+use crate::engine::marks::{PoseMarks, Triangulated};
 use crate::engine::model::ArmModel;
 use crate::engine::pipeline::FramePipeline;
 use crate::engine::pose::{BodyPose, PARAM_COUNT, PARAM_NAMES};
@@ -106,50 +107,13 @@ fn parse_position(s: &str) -> Result<[f64; 3], String> {
     <[f64; 3]>::try_from(values).map_err(|_| format!("'{s}' needs 3 numbers, X,Y,Z in cm"))
 }
 
-/// One joint's marks: camera name to pixel.
-type JointMarks = std::collections::BTreeMap<String, [f64; 2]>;
-
-/// A `--marks` file.
-#[derive(Debug, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct MarksFile {
-    /// How the marks were made (free text, not read).
-    #[serde(default)]
-    #[allow(dead_code)]
-    about: Option<String>,
-    /// The frame the marks are of.
-    #[serde(default)]
-    frame: Option<usize>,
-    joints: SideMarks,
-}
-
-#[derive(Debug, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct SideMarks {
-    left: ArmMarks,
-    right: ArmMarks,
-}
-
-#[derive(Debug, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ArmMarks {
-    shoulder: JointMarks,
-    elbow: JointMarks,
-    wrist: JointMarks,
-}
-
-/// Marked joints triangulated: the frame they are of, the joints (world cm, the `--joints`
-/// layout) and per joint the largest distance (px) from a mark to its triangulation's image.
-struct Triangulated {
-    frame: Option<usize>,
-    joints_cm: [[[f64; 3]; 3]; 2],
-    marks_px: [[f64; 3]; 2],
-}
-
 /// Reads a `--marks` file and triangulates every joint with the project's cameras.
-fn triangulate_marks(file: &std::path::Path, project: &Project) -> anyhow::Result<Triangulated> {
+fn triangulate_marks(
+    file: &std::path::Path,
+    project: &Project,
+) -> anyhow::Result<(PoseMarks, Triangulated)> {
     let text = fsutil::read_to_string(file)?;
-    let marks: MarksFile = serde_json::from_str(&text).with_context(|| {
+    let marks: PoseMarks = serde_json::from_str(&text).with_context(|| {
         format!(
             "{} is not a marks file: it needs \"joints\": {{\"left\": {{\"shoulder\": {{\"CAMERA\": [u, v], ...}}, \"elbow\": {{...}}, \"wrist\": {{...}}}}, \"right\": {{...}}}} (pixels), and may give \"frame\"",
             file.display()
@@ -158,63 +122,10 @@ fn triangulate_marks(file: &std::path::Path, project: &Project) -> anyhow::Resul
     let cameras = project
         .solved_cameras()
         .context("--marks triangulates with the calibration: calibrate the project first (`voxarm calibrate`)")?;
-    let mut joints_cm = [[[0.0; 3]; 3]; 2];
-    let mut marks_px = [[0.0; 3]; 2];
-    for (s, (side, arm)) in [("left", &marks.joints.left), ("right", &marks.joints.right)]
-        .into_iter()
-        .enumerate()
-    {
-        for (j, (joint, views)) in [
-            ("shoulder", &arm.shoulder),
-            ("elbow", &arm.elbow),
-            ("wrist", &arm.wrist),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            let mut pairs = Vec::with_capacity(views.len());
-            for (name, px) in views {
-                let Some(cam) = cameras.iter().find(|c| &c.name == name) else {
-                    anyhow::bail!(
-                        "{}: the {side} {joint} is marked in camera '{name}', which the project does not have; its cameras are {}",
-                        file.display(),
-                        cameras
-                            .iter()
-                            .map(|c| c.name.as_str())
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    );
-                };
-                if !px.iter().all(|v| v.is_finite()) {
-                    anyhow::bail!(
-                        "{}: the {side} {joint}'s mark in '{name}' is not a pixel",
-                        file.display()
-                    );
-                }
-                pairs.push((cam, glam::DVec2::from(*px)));
-            }
-            let point = triangulate(&pairs).ok_or_else(|| {
-                anyhow::anyhow!(
-                    "{}: the {side} {joint} is marked in {} camera(s); mark it in two or more so it can be triangulated",
-                    file.display(),
-                    pairs.len()
-                )
-            })?;
-            joints_cm[s][j] = point.to_array();
-            marks_px[s][j] = pairs
-                .iter()
-                .map(|(cam, px)| {
-                    cam.project(point)
-                        .map_or(f64::INFINITY, |p| p.distance(*px))
-                })
-                .fold(0.0, f64::max);
-        }
-    }
-    Ok(Triangulated {
-        frame: marks.frame,
-        joints_cm,
-        marks_px,
-    })
+    let triangulated = marks
+        .triangulate(&cameras)
+        .with_context(|| format!("{}", file.display()))?;
+    Ok((marks, triangulated))
 }
 
 /// The pose after the arguments' edits, not yet checked, and the joints' residuals (cm) when
@@ -222,7 +133,7 @@ fn triangulate_marks(file: &std::path::Path, project: &Project) -> anyhow::Resul
 fn edited_pose(
     args: &Args,
     project: &Project,
-    marks: Option<&Triangulated>,
+    marks: Option<&(PoseMarks, Triangulated)>,
 ) -> anyhow::Result<(InitialPose, Option<[[f64; 3]; 2]>)> {
     let mut pose = match &args.from {
         Some(file) => {
@@ -239,7 +150,7 @@ fn edited_pose(
             .unwrap_or_else(|| project.rest_pose(args.frame.unwrap_or(0))),
     };
     let mut residual = None;
-    let mut joints_cm = marks.map(|m| m.joints_cm);
+    let mut joints_cm = marks.map(|(_, t)| t.joints_cm);
     if let Some(file) = &args.joints {
         let text = fsutil::read_to_string(file)?;
         let joints: JointsFile = serde_json::from_str(&text).with_context(|| {
@@ -281,7 +192,7 @@ fn edited_pose(
     if let Some(yaw) = args.yaw {
         pose.placement.yaw_deg = yaw;
     }
-    if let Some(frame) = args.frame.or(marks.and_then(|m| m.frame)) {
+    if let Some(frame) = args.frame.or(marks.and_then(|(m, _)| m.frame)) {
         pose.frame = frame;
     }
     Ok((pose, residual))
@@ -297,14 +208,8 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         Some(file) => Some(triangulate_marks(file, &project)?),
         None => None,
     };
-    if let (
-        Some(given),
-        Some(Triangulated {
-            frame: Some(marked),
-            ..
-        }),
-    ) = (args.frame, &marks)
-        && given != *marked
+    if let (Some(given), Some(marked)) = (args.frame, marks.as_ref().and_then(|(m, _)| m.frame))
+        && given != marked
     {
         anyhow::bail!(
             "the marks are of frame {marked} but --frame gives {given}; leave --frame out or mark that frame"
@@ -318,7 +223,7 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         || args.yaw.is_some();
     let check_frame = args
         .frame
-        .or(marks.as_ref().and_then(|m| m.frame))
+        .or(marks.as_ref().and_then(|(m, _)| m.frame))
         .or(project.initial_pose.map(|p| p.frame))
         .unwrap_or(0);
     if project.frame_count > 0 && check_frame >= project.frame_count {
@@ -371,6 +276,13 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
                 pose.frame,
                 project.frame_count
             );
+        }
+        if let Some((m, _)) = &marks {
+            // Kept in the project: the workbench's Pose panel shows them to correct.
+            project.pose_marks = Some(PoseMarks {
+                frame: Some(pose.frame),
+                ..m.clone()
+            });
         }
         project.initial_pose = Some(pose);
     } else if args.model.is_some()
@@ -426,7 +338,7 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
             "no initial pose yet: set one with --set/--from or in the workbench's Pose panel\n",
         ),
     }
-    if let Some(m) = &marks {
+    if let Some((_, m)) = &marks {
         for (side, r) in ["left", "right"].iter().zip(&m.marks_px) {
             let _ = writeln!(
                 text,
@@ -505,7 +417,7 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     if let Some(e) = check_error {
         out["check_error"] = json!(e);
     }
-    if let Some(m) = &marks {
+    if let Some((_, m)) = &marks {
         out["marked_joints_cm"] = json!(m.joints_cm);
         out["marks_px"] = json!(m.marks_px);
     }

@@ -25,6 +25,7 @@ pub mod fsutil;
 pub mod hull_export;
 pub mod io;
 pub mod lens;
+pub mod marks;
 pub mod mask;
 pub mod model;
 pub mod motion;

@@ -39,6 +39,7 @@ use super::carve::CarveConfig;
 use super::filter::PoseFilterConfig;
 use super::fit::FitConfig;
 use super::fsutil::{self, FsError};
+use super::marks::PoseMarks;
 use super::model::{ArmModel, ModelError};
 use super::pose::{BodyPose, PARAM_COUNT, TorsoPlacement};
 use super::silhouette::{SilhouetteConfig, SilhouetteOverrides};
@@ -236,6 +237,10 @@ pub struct Project {
     /// The first frame's pose, fitted by hand (or written by the studio); tracking starts here.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub initial_pose: Option<InitialPose>,
+    /// Joints marked in the images to set the initial pose from (the Pose panel's marks,
+    /// [`crate::engine::marks`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pose_marks: Option<PoseMarks>,
     pub cameras: Vec<ProjectCamera>,
 }
 
@@ -281,6 +286,7 @@ impl Project {
             fit: FitConfig::default(),
             filter: PoseFilterConfig::default(),
             initial_pose: None,
+            pose_marks: None,
             cameras,
         }
     }

@@ -240,6 +240,13 @@ fn the_pose_command_checks_a_pose_sets_one_from_joints_and_finds_one() {
     };
     assert!(all_under("marks_px", 0.1), "{out}");
     assert!(all_under("residual_cm", 1.0), "{out}");
+    // The marks stay in the project for the Pose panel to show and correct.
+    let kept = voxarm::engine::project::Project::load(&project)
+        .unwrap()
+        .pose_marks
+        .expect("the marks kept");
+    assert_eq!(kept.frame, Some(2));
+    assert!(kept.complete());
     // Marks that cannot be triangulated, or name a camera the project lacks, or another
     // frame than --frame: clear errors.
     let mut one_view = doc.clone();
