@@ -278,11 +278,11 @@ mod tests {
         let marks = marks_of(&cams, joints);
         assert!(marks.complete());
         let t = marks.triangulate(&cams).unwrap();
-        for s in 0..2 {
-            for j in 0..3 {
-                let d = DVec3::from(t.joints_cm[s][j]).distance(joints[s][j]);
-                assert!(d < 1e-6, "{s} {j}: {d}");
-                assert!(t.marks_px[s][j] < 1e-6);
+        for ((found, truth), px) in t.joints_cm.iter().zip(&joints).zip(&t.marks_px) {
+            for ((f, t), px) in found.iter().zip(truth).zip(px) {
+                let d = DVec3::from(*f).distance(*t);
+                assert!(d < 1e-6, "{t}: {d}");
+                assert!(*px < 1e-6);
             }
         }
         // The file layout round-trips.
