@@ -30,11 +30,6 @@ pub use command::Command;
 
 /// Residual vectors are a pixel or two long: drawn this many times longer to be seen.
 const RESIDUAL_SCALE: f64 = 10.0;
-/// Zoom per point of mouse-wheel scroll (about 1.1x per wheel notch of ~50 points).
-const ZOOM_PER_SCROLL_POINT: f32 = 0.002;
-/// Zoom limits, screen points per image pixel: from a thumbnail to single-pixel clicking.
-const MIN_ZOOM: f32 = 0.05;
-const MAX_ZOOM: f32 = 64.0;
 /// Radius of a click marker, screen points.
 const MARKER_RADIUS: f32 = 5.0;
 /// A left press this close to a marker (screen points) grabs it to drag it.
@@ -256,7 +251,7 @@ impl CalibratePanel {
         let canvas = response.rect;
         let image_size = vec2(size_px[0] as f32, size_px[1] as f32);
         if self.fitted_camera != Some(self.camera) {
-            self.image_from_screen = fit(canvas, image_size).inverse();
+            self.image_from_screen = super::views::fit_view(canvas, image_size).inverse();
             self.fitted_camera = Some(self.camera);
         }
         let drag_command = snapped(self.drag_click(&response, cam), snap_image.as_deref());
@@ -331,29 +326,9 @@ impl CalibratePanel {
     }
 
     fn zoom_and_pan(&mut self, ui: &egui::Ui, response: &egui::Response) {
-        let mut screen_from_image = self.screen_from_image();
-        if let Some(cursor) = response.hover_pos() {
-            let scroll = ui.input(|i| i.smooth_scroll_delta().y);
-            if scroll != 0.0 {
-                let factor = (scroll * ZOOM_PER_SCROLL_POINT).exp();
-                let new_scale = (screen_from_image.scaling * factor).clamp(MIN_ZOOM, MAX_ZOOM);
-                let factor = new_scale / screen_from_image.scaling;
-                // Zoom about the cursor: the image pixel under it stays under it.
-                let about_cursor = TSTransform::from_translation(cursor.to_vec2())
-                    * TSTransform::from_scaling(factor)
-                    * TSTransform::from_translation(-cursor.to_vec2());
-                screen_from_image = about_cursor * screen_from_image;
-            }
-        }
-        let panning = response.dragged_by(PointerButton::Secondary)
-            || response.dragged_by(PointerButton::Middle)
-            || (self.selected_point.is_none()
-                && self.dragging.is_none()
-                && response.dragged_by(PointerButton::Primary));
-        if panning {
-            screen_from_image =
-                TSTransform::from_translation(response.drag_delta()) * screen_from_image;
-        }
+        let pan_with_primary = self.selected_point.is_none() && self.dragging.is_none();
+        let screen_from_image =
+            super::views::zoom_and_pan(ui, response, self.screen_from_image(), pan_with_primary);
         self.image_from_screen = screen_from_image.inverse();
     }
 
@@ -494,15 +469,6 @@ fn load_image(
         )),
         Err(e) => ImageSlot::Missing(format!("Cannot show the calibration image: {e}")),
     }
-}
-
-/// The transform that shows the whole image centred in `canvas` (screen_from_image).
-fn fit(canvas: Rect, image_size: Vec2) -> TSTransform {
-    let scale = (canvas.width() / image_size.x)
-        .min(canvas.height() / image_size.y)
-        .clamp(MIN_ZOOM, MAX_ZOOM);
-    let offset = canvas.center() - image_size * scale / 2.0;
-    TSTransform::new(offset.to_vec2(), scale)
 }
 
 fn summary_ui(ui: &mut egui::Ui, r: &CalibReport) {

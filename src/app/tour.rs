@@ -1,6 +1,8 @@
 //! `voxarm --screenshots DIR`: the workbench visits each panel of the open project (running
 //! tracking once for the Track panel), waits until the panel shows processed data, and saves
-//! a screenshot of the real window as `DIR/workbench_PANEL.png`; then it closes. This is how
+//! a screenshot of the real window as `DIR/workbench_PANEL.png` (and the Pose panel once more
+//! marking joints, `workbench_pose_marks.png`, with the truth's joints of two cameras marked
+//! as a user would click them); then it closes. This is how
 //! `screenshots/` is regenerated (see `screenshots/regenerate.sh`).
 
 use std::path::PathBuf;
@@ -20,6 +22,44 @@ enum Stage {
     /// Screenshot asked for; the callback puts the image here.
     Shooting(Arc<Mutex<Option<Arc<egui::ColorImage>>>>),
 }
+
+/// A screenshot: the panel, and whether the Pose panel is marking joints.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Shot {
+    Panel(Panel),
+    PoseMarks,
+}
+
+impl Shot {
+    fn panel(self) -> Panel {
+        match self {
+            Shot::Panel(p) => p,
+            Shot::PoseMarks => Panel::Pose,
+        }
+    }
+
+    fn file_name(self) -> String {
+        match self {
+            Shot::Panel(p) => format!("workbench_{}.png", p.name().to_lowercase()),
+            Shot::PoseMarks => "workbench_pose_marks.png".into(),
+        }
+    }
+}
+
+/// Every panel in order, the marking Pose panel after the plain one.
+fn shots() -> Vec<Shot> {
+    let mut out = Vec::new();
+    for panel in Panel::ALL {
+        out.push(Shot::Panel(panel));
+        if panel == Panel::Pose {
+            out.push(Shot::PoseMarks);
+        }
+    }
+    out
+}
+
+/// Cameras whose marks the marking shot shows (the first is the one on screen).
+const MARKED_CAMERAS: usize = 2;
 
 pub struct Tour {
     dir: PathBuf,
@@ -42,9 +82,10 @@ impl Tour {
     /// One UI frame of the tour; true when every panel is done.
     pub fn step(&mut self, app: &mut WorkbenchApp, ctx: &egui::Context) -> bool {
         ctx.request_repaint();
-        let Some(&panel) = Panel::ALL.get(self.next) else {
+        let Some(&shot) = shots().get(self.next) else {
             return true;
         };
+        let panel = shot.panel();
         if app.doc.is_none() {
             // The demo is still rendering (or the project failed to open: shoot the message).
             if app.studio_job.is_some() {
@@ -52,6 +93,10 @@ impl Tour {
             }
         }
         app.panel = panel;
+        app.pose.marking = shot == Shot::PoseMarks;
+        if shot == Shot::PoseMarks {
+            mark_truth(app);
+        }
         match &mut self.stage {
             Stage::Preparing { since, settled } => {
                 if panel == Panel::Track
@@ -91,8 +136,7 @@ impl Tour {
             Stage::Shooting(slot) => {
                 let image = slot.lock().ok().and_then(|mut s| s.take());
                 if let Some(image) = image {
-                    let name = format!("workbench_{}.png", panel.name().to_lowercase());
-                    let path = self.dir.join(name);
+                    let path = self.dir.join(shot.file_name());
                     if let Err(e) = save_png(&image, &path) {
                         app.set_status(Level::Error, format!("screenshot {}: {e}", path.display()));
                         eprintln!("screenshot {}: {e}", path.display());
@@ -109,6 +153,53 @@ impl Tour {
         }
         false
     }
+}
+
+/// The marking shot's marks: the truth's joints of the shown frame projected into the first
+/// cameras, as a user would click them (once; the next joint to mark is the first one).
+fn mark_truth(app: &mut WorkbenchApp) {
+    let frame = app.timeline.frame;
+    let Some(doc) = app.doc.as_mut() else {
+        return;
+    };
+    if doc.project.pose_marks.is_some() {
+        return;
+    }
+    let Some(truth) = doc
+        .truth
+        .as_ref()
+        .and_then(|t| t.frames.iter().find(|f| f.index == frame))
+    else {
+        return;
+    };
+    let Ok(cameras) = doc.project.solved_cameras() else {
+        return;
+    };
+    let mut marks = crate::engine::marks::PoseMarks {
+        frame: Some(frame),
+        ..Default::default()
+    };
+    for cam in cameras.iter().take(MARKED_CAMERAS) {
+        for (side, joint) in super::pose::MARK_ORDER {
+            let name = match side {
+                crate::engine::pose::Side::Left => "left",
+                crate::engine::pose::Side::Right => "right",
+            };
+            let Some(&point) = truth.joints_cm.get(&format!("{name}_{}", joint.name())) else {
+                continue;
+            };
+            if let Some(px) = cam.project(glam::DVec3::from(point)) {
+                marks
+                    .arm_mut(side)
+                    .joint_mut(joint)
+                    .insert(cam.name.clone(), [px.x, px.y]);
+            }
+        }
+    }
+    doc.edit_as("marks", crate::engine::change::Change::default(), |p| {
+        p.pose_marks = Some(marks);
+    });
+    app.pose.mark_camera = 0;
 }
 
 fn save_png(image: &egui::ColorImage, path: &std::path::Path) -> Result<(), String> {

@@ -6,7 +6,7 @@
 //! the cell's `screen_from_image` transform takes image px to screen points.
 
 use egui::emath::TSTransform;
-use egui::{Color32, ColorImage, Rect, Stroke, TextureHandle, TextureOptions, pos2, vec2};
+use egui::{Color32, ColorImage, Rect, Stroke, TextureHandle, TextureOptions, Vec2, pos2, vec2};
 use glam::DVec3;
 
 use super::document::Document;
@@ -141,6 +141,52 @@ pub fn grid_cells(rect: Rect, count: usize, aspect: f32) -> Vec<Rect> {
             Rect::from_center_size(cell_rect.center(), size)
         })
         .collect()
+}
+
+/// Zoom per point of mouse-wheel scroll (about 1.1x per wheel notch of ~50 points).
+pub const ZOOM_PER_SCROLL_POINT: f32 = 0.002;
+/// Zoom limits, screen points per image pixel: from a thumbnail to single-pixel clicking.
+pub const MIN_ZOOM: f32 = 0.05;
+pub const MAX_ZOOM: f32 = 64.0;
+
+/// The transform that shows the whole image centred in `canvas` (screen_from_image).
+pub fn fit_view(canvas: Rect, image_size: Vec2) -> TSTransform {
+    let scale = (canvas.width() / image_size.x)
+        .min(canvas.height() / image_size.y)
+        .clamp(MIN_ZOOM, MAX_ZOOM);
+    let offset = canvas.center() - image_size * scale / 2.0;
+    TSTransform::new(offset.to_vec2(), scale)
+}
+
+/// A zoomable image view's `screen_from_image` after this frame's input on `response`: the
+/// wheel zooms about the cursor (the pixel under it stays under it), a drag with the right
+/// or middle button pans, and so does one with the left when `pan_with_primary`.
+pub fn zoom_and_pan(
+    ui: &egui::Ui,
+    response: &egui::Response,
+    mut screen_from_image: TSTransform,
+    pan_with_primary: bool,
+) -> TSTransform {
+    if let Some(cursor) = response.hover_pos() {
+        let scroll = ui.input(|i| i.smooth_scroll_delta().y);
+        if scroll != 0.0 {
+            let factor = (scroll * ZOOM_PER_SCROLL_POINT).exp();
+            let new_scale = (screen_from_image.scaling * factor).clamp(MIN_ZOOM, MAX_ZOOM);
+            let factor = new_scale / screen_from_image.scaling;
+            let about_cursor = TSTransform::from_translation(cursor.to_vec2())
+                * TSTransform::from_scaling(factor)
+                * TSTransform::from_translation(-cursor.to_vec2());
+            screen_from_image = about_cursor * screen_from_image;
+        }
+    }
+    let panning = response.dragged_by(egui::PointerButton::Secondary)
+        || response.dragged_by(egui::PointerButton::Middle)
+        || (pan_with_primary && response.dragged_by(egui::PointerButton::Primary));
+    if panning {
+        screen_from_image =
+            TSTransform::from_translation(response.drag_delta()) * screen_from_image;
+    }
+    screen_from_image
 }
 
 /// Image px -> screen points for an image of `size_px` drawn into `rect`.

@@ -1,5 +1,6 @@
 //! The Pose panel: Refine raises the match ratio from a perturbed pose; Auto finds the pose
-//! of a frame from its volume alone, as one undoable edit.
+//! of a frame from its volume alone, as one undoable edit; joints clicked in two cameras'
+//! images set the pose.
 
 use egui::accesskit::Role;
 use egui_kittest::kittest::Queryable;
@@ -8,7 +9,8 @@ use voxarm::app::{Panel, WorkbenchApp, pose};
 use voxarm::engine::track::joints_of;
 
 use super::common::{
-    STUDIO_FRAMES, doc, harness, project_copy, show_panel, wait_for_frame, wait_until,
+    STUDIO_FRAMES, click_at, doc, harness, harness_on, project_copy, show_panel, wait_for_edit,
+    wait_for_frame, wait_until,
 };
 
 fn combined(h: &egui_kittest::Harness<'_, voxarm::app::WorkbenchApp>) -> f64 {
@@ -152,4 +154,96 @@ fn auto_on_a_frame_without_a_hull_says_why_in_the_status_bar() {
         app.status.text
     );
     assert_eq!(doc(&harness).project.initial_pose, before);
+}
+
+/// Joints clicked at the truth's pixels (two cameras, each joint in its order) set the pose:
+/// every joint back within this of the truth (cm). A click lands on a screen point, a
+/// fraction of an image pixel at the fitted zoom: well under a centimetre; the model's fixed
+/// bones and the studio's moving clavicles add about one.
+const MARKED_TARGET_CM: f64 = 2.0;
+
+#[test]
+fn joints_clicked_in_two_cameras_set_the_pose_and_stay_in_the_project() {
+    let path = project_copy("project_marks_test");
+    // Tall enough that the side column shows the marking section without scrolling.
+    let mut harness = harness_on(&path, [1400.0, 1300.0]);
+    show_panel(&mut harness, Panel::Pose);
+    wait_for_frame(&mut harness);
+    // Start from a wrong pose, so the marks have something to correct.
+    harness
+        .get_by_role_and_label(Role::Slider, "L elbow flexion")
+        .set_value_accesskit(90.0);
+    harness.run();
+    wait_for_edit(&mut harness);
+    harness.get_by_label("Mark joints in the images").click();
+    harness.run();
+    let (truth, cameras) = {
+        let d = doc(&harness);
+        let t = d
+            .truth
+            .as_ref()
+            .expect("the studio writes its truth")
+            .frames[0]
+            .clone();
+        (t, d.project.solved_cameras().expect("calibrated"))
+    };
+    assert!(
+        harness
+            .query_by_label_contains("Pose from the marks")
+            .is_some()
+    );
+    for (c, cam) in cameras.iter().enumerate().take(2) {
+        harness.get_by_label(cam.name.as_str()).click();
+        harness.run();
+        assert_eq!(harness.state().pose.mark_camera, c);
+        for (i, (side, joint)) in pose::MARK_ORDER.iter().enumerate() {
+            // The panel moves on to the next joint after each click.
+            assert_eq!(harness.state().pose.mark_joint, i);
+            let side = if *side == voxarm::engine::pose::Side::Left {
+                "left"
+            } else {
+                "right"
+            };
+            let point = DVec3::from(truth.joints_cm[&format!("{side}_{}", joint.name())]);
+            let px = cam.project(point).expect("in front of the camera");
+            let screen = harness.state().pose.image_from_screen.inverse()
+                * egui::pos2(px.x as f32, px.y as f32);
+            click_at(&mut harness, screen);
+        }
+    }
+    let marks = doc(&harness)
+        .project
+        .pose_marks
+        .clone()
+        .expect("the marks are kept");
+    assert!(marks.complete(), "{marks:?}");
+    assert_eq!(marks.frame, Some(0));
+    harness.get_by_label("Pose from the marks").click();
+    harness.run();
+    let status = harness.state().status.text.clone();
+    assert!(
+        status.contains("pose from the marks on frame 0"),
+        "{status}"
+    );
+    let d = doc(&harness);
+    let found = d.project.initial_pose.expect("a pose");
+    let joints = joints_of(&d.project.model, &found.placement, &found.params_deg);
+    for (s, side) in ["left", "right"].iter().enumerate() {
+        for (j, joint) in ["shoulder", "elbow", "wrist"].iter().enumerate() {
+            let want = DVec3::from(truth.joints_cm[&format!("{side}_{joint}")]);
+            let error = DVec3::from(joints[s][j]).distance(want);
+            assert!(
+                error <= MARKED_TARGET_CM,
+                "{side} {joint}: {error:.2} cm ({status})"
+            );
+        }
+    }
+    // Clear marks removes them; Undo brings them back.
+    wait_for_edit(&mut harness);
+    harness.get_by_label("Clear marks").click();
+    harness.run();
+    assert!(doc(&harness).project.pose_marks.is_none());
+    harness.get_by_label("Undo").click();
+    harness.run();
+    assert_eq!(doc(&harness).project.pose_marks.as_ref(), Some(&marks));
 }
