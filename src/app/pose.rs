@@ -60,8 +60,13 @@ pub enum Command {
     /// Find the pose from the current frame's volume alone: the App starts
     /// [`PosePanel::start_auto`] (a job; [`Command::apply`] does nothing with it).
     Auto,
-    /// Replace the marked joints (`None`: clear them).
-    SetMarks(Option<Box<PoseMarks>>),
+    /// Replace the marked joints (`None`: clear them). `key`: the undo step's name (one per
+    /// joint and camera, so each mark is its own step and only a quick re-click of the same
+    /// one merges with it).
+    SetMarks {
+        marks: Option<Box<PoseMarks>>,
+        key: String,
+    },
     /// Set the pose from the marked joints (triangulation, inverse kinematics).
     PoseFromMarks,
 }
@@ -83,9 +88,9 @@ impl Command {
                 None
             }
             Command::Refine => Some(refine(doc, data)),
-            Command::SetMarks(marks) => {
+            Command::SetMarks { marks, key } => {
                 // Nothing is computed from the marks until the pose is asked for.
-                doc.edit_as("marks", Change::default(), |p| {
+                doc.edit_as(&key, Change::default(), |p| {
                     p.pose_marks = marks.map(|m| *m);
                 });
                 None
@@ -458,7 +463,10 @@ impl PosePanel {
                 .add_enabled(marks.is_some(), egui::Button::new("Clear marks"))
                 .clicked()
             {
-                command = Some(Command::SetMarks(None));
+                command = Some(Command::SetMarks {
+                    marks: None,
+                    key: "clear marks".into(),
+                });
             }
         });
         command
@@ -577,7 +585,10 @@ impl PosePanel {
         {
             self.mark_joint = next;
         }
-        Command::SetMarks(Some(Box::new(edited)))
+        Command::SetMarks {
+            marks: Some(Box::new(edited)),
+            key: format!("mark {} in {}", joint_label(side, joint), cams[c].name),
+        }
     }
 
     /// Each joint's mark in camera `c` (a cross, labelled), and where its triangulation from

@@ -246,4 +246,13 @@ fn joints_clicked_in_two_cameras_set_the_pose_and_stay_in_the_project() {
     harness.get_by_label("Undo").click();
     harness.run();
     assert_eq!(doc(&harness).project.pose_marks.as_ref(), Some(&marks));
+    // Each mark is its own undo step: past the pose, one more Undo takes back only the last
+    // click (the right wrist in the second camera).
+    for _ in 0..2 {
+        harness.get_by_label("Undo").click();
+        harness.run();
+    }
+    let fewer = doc(&harness).project.pose_marks.clone().expect("marks");
+    assert_eq!(fewer.joints.right.wrist.len(), 1, "{fewer:?}");
+    assert_eq!(fewer.joints.right.elbow.len(), 2, "{fewer:?}");
 }
