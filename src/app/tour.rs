@@ -181,11 +181,8 @@ fn mark_truth(app: &mut WorkbenchApp) {
     };
     for cam in cameras.iter().take(MARKED_CAMERAS) {
         for (side, joint) in super::pose::MARK_ORDER {
-            let name = match side {
-                crate::engine::pose::Side::Left => "left",
-                crate::engine::pose::Side::Right => "right",
-            };
-            let Some(&point) = truth.joints_cm.get(&format!("{name}_{}", joint.name())) else {
+            let key = format!("{}_{}", side.name(), joint.name());
+            let Some(&point) = truth.joints_cm.get(&key) else {
                 continue;
             };
             if let Some(px) = cam.project(glam::DVec3::from(point)) {

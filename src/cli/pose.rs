@@ -129,11 +129,13 @@ fn triangulate_marks(
 }
 
 /// The pose after the arguments' edits, not yet checked, and the joints' residuals (cm) when
-/// it came from `--joints` or `--marks` (`marks`: the triangulated marks).
+/// it came from `--joints` or `--marks` (`marks`: the triangulated marks). `frame`: the frame
+/// asked for (`--frame`, else the marks').
 fn edited_pose(
     args: &Args,
     project: &Project,
     marks: Option<&(PoseMarks, Triangulated)>,
+    frame: Option<usize>,
 ) -> anyhow::Result<(InitialPose, Option<[[f64; 3]; 2]>)> {
     let mut pose = match &args.from {
         Some(file) => {
@@ -147,7 +149,7 @@ fn edited_pose(
         }
         None => project
             .initial_pose
-            .unwrap_or_else(|| project.rest_pose(args.frame.unwrap_or(0))),
+            .unwrap_or_else(|| project.rest_pose(frame.unwrap_or(0))),
     };
     let mut residual = None;
     let mut joints_cm = marks.map(|(_, t)| t.joints_cm);
@@ -192,7 +194,7 @@ fn edited_pose(
     if let Some(yaw) = args.yaw {
         pose.placement.yaw_deg = yaw;
     }
-    if let Some(frame) = args.frame.or(marks.and_then(|(m, _)| m.frame)) {
+    if let Some(frame) = frame {
         pose.frame = frame;
     }
     Ok((pose, residual))
@@ -208,7 +210,8 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         Some(file) => Some(triangulate_marks(file, &project)?),
         None => None,
     };
-    if let (Some(given), Some(marked)) = (args.frame, marks.as_ref().and_then(|(m, _)| m.frame))
+    let marked_frame = marks.as_ref().and_then(|(m, _)| m.frame);
+    if let (Some(given), Some(marked)) = (args.frame, marked_frame)
         && given != marked
     {
         anyhow::bail!(
@@ -221,9 +224,8 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         || !args.sets.is_empty()
         || args.position.is_some()
         || args.yaw.is_some();
-    let check_frame = args
-        .frame
-        .or(marks.as_ref().and_then(|(m, _)| m.frame))
+    let asked_frame = args.frame.or(marked_frame);
+    let check_frame = asked_frame
         .or(project.initial_pose.map(|p| p.frame))
         .unwrap_or(0);
     if project.frame_count > 0 && check_frame >= project.frame_count {
@@ -255,7 +257,7 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     }
     let mut residual = None;
     if edits && !args.auto {
-        let (pose, r) = edited_pose(args, &project, marks.as_ref())?;
+        let (pose, r) = edited_pose(args, &project, marks.as_ref(), asked_frame)?;
         residual = r;
         if !pose
             .params_deg

@@ -135,13 +135,6 @@ pub enum MarksError {
     },
 }
 
-fn side_name(side: Side) -> &'static str {
-    match side {
-        Side::Left => "left",
-        Side::Right => "right",
-    }
-}
-
 impl PoseMarks {
     pub fn arm(&self, side: Side) -> &ArmMarks {
         match side {
@@ -177,7 +170,7 @@ impl PoseMarks {
         for (name, px) in views {
             let Some(cam) = cameras.iter().find(|c| &c.name == name) else {
                 return Err(MarksError::UnknownCamera {
-                    side: side_name(side),
+                    side: side.name(),
                     joint: joint.name(),
                     camera: name.clone(),
                     cameras: cameras
@@ -189,7 +182,7 @@ impl PoseMarks {
             };
             if !px.iter().all(|v| v.is_finite()) {
                 return Err(MarksError::NotFinite {
-                    side: side_name(side),
+                    side: side.name(),
                     joint: joint.name(),
                     camera: name.clone(),
                 });
@@ -219,7 +212,7 @@ impl PoseMarks {
             for (j, joint) in Joint::ALL.into_iter().enumerate() {
                 let Some((point, worst)) = self.joint_point(cameras, side, joint)? else {
                     return Err(MarksError::TooFewViews {
-                        side: side_name(side),
+                        side: side.name(),
                         joint: joint.name(),
                         views: self.arm(side).joint(joint).len(),
                     });

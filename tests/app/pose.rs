@@ -199,12 +199,7 @@ fn joints_clicked_in_two_cameras_set_the_pose_and_stay_in_the_project() {
         for (i, (side, joint)) in pose::MARK_ORDER.iter().enumerate() {
             // The panel moves on to the next joint after each click.
             assert_eq!(harness.state().pose.mark_joint, i);
-            let side = if *side == voxarm::engine::pose::Side::Left {
-                "left"
-            } else {
-                "right"
-            };
-            let point = DVec3::from(truth.joints_cm[&format!("{side}_{}", joint.name())]);
+            let point = DVec3::from(truth.joints_cm[&format!("{}_{}", side.name(), joint.name())]);
             let px = cam.project(point).expect("in front of the camera");
             let screen = harness.state().pose.image_from_screen.inverse()
                 * egui::pos2(px.x as f32, px.y as f32);

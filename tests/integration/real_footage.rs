@@ -1,7 +1,7 @@
 //! The real 4-camera take (`../shared/data/real/pose2sim_multiperson`) through the headless
 //! path of the README's worked example: `new` from the videos, `calib import --format
 //! qualisys`, a grid around the walkway, `background` from the sequence, `carve`, and the
-//! first frame's pose set by hand (`pose --joints` from `tests/data/real_first_pose.json`).
+//! first frame's pose set by hand (`pose --marks` from `tests/data/real_first_pose.json`).
 //! Checks what holds today: the hand-marked wrists (`tests/data/real_wrists.json`) and joints
 //! agree with the imported calibration, the carved hull holds every marked wrist, and the
 //! pose set from the marked joints reproduces them. The tracking target of issue 13
@@ -59,17 +59,6 @@ fn marks() -> Vec<WristMarks> {
     }
     out.sort_by_key(|m| m.0);
     out
-}
-
-/// Asserts that `views`' marks lie within [`MARK_AGREEMENT_PX`] of their triangulation
-/// `point`.
-fn assert_marks_agree(cameras: &[Camera], views: &[(String, [f64; 2])], point: DVec3, what: &str) {
-    for (name, px) in views {
-        let cam = cameras.iter().find(|c| &c.name == name).unwrap();
-        let p = cam.project(point).unwrap();
-        let off = p.distance(glam::DVec2::from(*px));
-        assert!(off < MARK_AGREEMENT_PX, "{what} {name}: {off:.1} px");
-    }
 }
 
 /// Least-squares (DLT) triangulation of pixels seen by `cameras`.
@@ -162,7 +151,15 @@ fn the_real_take_imports_carves_and_holds_the_marked_wrists() {
     let mut hulls = std::collections::BTreeMap::new();
     for (frame, side, views) in &marks {
         let wrist = triangulate(&cameras, views);
-        assert_marks_agree(&cameras, views, wrist, &format!("frame {frame} {side}"));
+        for (name, px) in views {
+            let cam = cameras.iter().find(|c| &c.name == name).unwrap();
+            let p = cam.project(wrist).unwrap();
+            let off = p.distance(glam::DVec2::from(*px));
+            assert!(
+                off < MARK_AGREEMENT_PX,
+                "frame {frame} {side} {name}: {off:.1} px"
+            );
+        }
         let hull = hulls
             .entry(*frame)
             .or_insert_with(|| pipeline.process(*frame).unwrap().1);
