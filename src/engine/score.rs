@@ -41,6 +41,7 @@ use super::voxel::{Grid, VoxelSet};
 
 mod explained;
 mod index;
+mod rows;
 
 pub use index::HullIndex;
 

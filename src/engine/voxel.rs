@@ -228,6 +228,25 @@ impl VoxelSet {
         i < self.len && (self.words[i / 64] >> (i % 64)) & 1 == 1
     }
 
+    /// Adds the members of `other` among `first..=last`.
+    pub fn insert_from_range(&mut self, other: &VoxelSet, first: usize, last: usize) {
+        let last = last.min(self.len.min(other.len).saturating_sub(1));
+        if first > last {
+            return;
+        }
+        let (w0, w1) = (first / 64, last / 64);
+        for w in w0..=w1 {
+            let mut mask = !0u64;
+            if w == w0 {
+                mask &= !0u64 << (first % 64);
+            }
+            if w == w1 {
+                mask &= !0u64 >> (63 - last % 64);
+            }
+            self.words[w] |= other.words[w] & mask;
+        }
+    }
+
     pub fn count(&self) -> usize {
         self.words.iter().map(|w| w.count_ones() as usize).sum()
     }

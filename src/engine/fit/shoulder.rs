@@ -6,6 +6,8 @@
 //! reaches up or across), and the elbow inherits the error; the upper arm's voxels, long
 //! and free of the trunk, show where the shoulder really is.
 
+use rayon::prelude::*;
+
 use super::{FitConfig, arm_search};
 use crate::engine::motion::SHOULDER_OFFSET_LIMIT_CM;
 use crate::engine::pose::{BodyPose, Side};
@@ -47,21 +49,39 @@ pub(super) fn fit_shoulders(
             let coarse = level + 1 < STEPS_CM.len();
             let reach: i32 = if level == 0 { 2 } else { 1 };
             let centre = best;
-            let mut best_score = score(centre, coarse);
+            let mut candidates: Vec<[f64; 3]> = Vec::new();
             for dx in -reach..=reach {
                 for dy in -reach..=reach {
                     for dz in -reach..=reach {
-                        let candidate = [dx, dy, dz].map(f64::from);
+                        let offset = [dx, dy, dz].map(f64::from);
                         let candidate = std::array::from_fn(|d| {
-                            (centre[d] + candidate[d] * step)
+                            (centre[d] + offset[d] * step)
                                 .clamp(-SHOULDER_OFFSET_LIMIT_CM, SHOULDER_OFFSET_LIMIT_CM)
                         });
-                        let s = score(candidate, coarse);
-                        if s > best_score {
-                            best_score = s;
-                            best = candidate;
+                        // One that repeats the centre or an earlier candidate (clamped at
+                        // the limit) cannot score higher than it did.
+                        if candidate != centre && !candidates.contains(&candidate) {
+                            candidates.push(candidate);
                         }
                     }
+                }
+            }
+            // Scored in parallel, taken in order: the first of the highest wins, as one by
+            // one.
+            let (centre_score, scores) = rayon::join(
+                || score(centre, coarse),
+                || {
+                    candidates
+                        .par_iter()
+                        .map(|&c| score(c, coarse))
+                        .collect::<Vec<f64>>()
+                },
+            );
+            let mut best_score = centre_score;
+            for (&candidate, s) in candidates.iter().zip(scores) {
+                if s > best_score {
+                    best_score = s;
+                    best = candidate;
                 }
             }
         }

@@ -166,7 +166,7 @@ fn descend_torso(
     start: &TorsoPlacement,
     first_step_cm: f64,
     config: &FitConfig,
-    score: impl Fn(&TorsoPlacement) -> f64,
+    score: impl Fn(&TorsoPlacement) -> f64 + Sync,
 ) -> TorsoPlacement {
     let model = scorer.model;
     let mut current = *start;
@@ -191,17 +191,35 @@ fn descend_torso(
             for d in 0..TORSO_PARAM_COUNT {
                 // Position in cm, angles in degrees at twice the number.
                 let step = if d < 3 { step_cm } else { 2.0 * step_cm };
-                for dir in [-1.0, 1.0] {
-                    let mut p = current.params();
+                let moved = |from: &TorsoPlacement, dir: f64| {
+                    let mut p = from.params();
                     p[d] += dir * step;
-                    let mut candidate = current.with_params(&p);
+                    let mut candidate = from.with_params(&p);
                     model.clamp_torso(&mut candidate);
-                    let s = score(&candidate);
-                    if s > best {
-                        best = s;
-                        current = candidate;
-                        improved = true;
+                    candidate
+                };
+                // A step down, then one up from wherever that left the torso: both scored at
+                // once from the same place, and the step up again after a step down taken
+                // unless it only leads back (its score is then the one just beaten).
+                let (down, up) = (moved(&current, -1.0), moved(&current, 1.0));
+                let (s_down, s_up) = rayon::join(|| score(&down), || score(&up));
+                if s_down > best {
+                    let before = current;
+                    best = s_down;
+                    current = down;
+                    improved = true;
+                    let up = moved(&current, 1.0);
+                    if up != before {
+                        let s = score(&up);
+                        if s > best {
+                            best = s;
+                            current = up;
+                        }
                     }
+                } else if s_up > best {
+                    best = s_up;
+                    current = up;
+                    improved = true;
                 }
             }
             if !improved {

@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 
-use super::{EXPLAINED_MARGIN_CM, FrameScorer, TORSO_SETS_KEPT, arm_parts};
+use super::{EXPLAINED_MARGIN_CM, FrameScorer, TORSO_SETS_KEPT, arm_parts, rows};
 use crate::engine::model::PartPose;
 use crate::engine::pose::{PARAM_COUNT, Side, TorsoPlacement};
 use crate::engine::voxel::VoxelSet;
@@ -29,29 +29,46 @@ impl FrameScorer<'_> {
         set
     }
 
-    /// [`Self::torso_explained`] computed: every hull voxel tested against the body grown
-    /// by the margin.
+    /// [`Self::torso_explained`] computed: the hull voxels whose centres lie in the body
+    /// grown by the margin, part by part along the grid's rows ([`rows::insert_inside`]).
     fn rasterise_torso(&self, placement: &TorsoPlacement) -> VoxelSet {
-        let r_inv = placement.world_from_torso_rotation().transpose();
+        let r = placement.world_from_torso_rotation();
+        let r_inv = r.transpose();
         let head = placement.head_rotation();
         let o = DVec3::from(placement.position_cm);
         let mut set = VoxelSet::new(self.hull.len());
         // Below the trunk (the legs, most of a standing person's hull) nothing is the
-        // torso's: one dot product rejects it.
-        let up = placement.world_from_torso_rotation() * DVec3::Z;
-        let lowest = self.model.body.trunk.z_cm[0] - EXPLAINED_MARGIN_CM;
-        for (&v, &c) in self.index.occupied.iter().zip(&self.index.centres) {
-            let d = c - o;
-            if d.dot(up) < lowest {
-                continue;
-            }
-            if self
-                .model
-                .body
-                .contains(r_inv * d, EXPLAINED_MARGIN_CM, &head)
-            {
-                set.insert(v as usize);
-            }
+        // torso's.
+        let up = r * DVec3::Z;
+        let body = &self.model.body;
+        let lowest = body.trunk.z_cm[0] - EXPLAINED_MARGIN_CM;
+        let (oh, rh) = self.head_frame(placement);
+        let m = EXPLAINED_MARGIN_CM;
+        for (c, on_head) in [
+            (&body.trunk, false),
+            (&body.shoulders, false),
+            (&body.neck, true),
+            (&body.head, true),
+        ] {
+            let cyl = if on_head {
+                rows::Cylinder::body(c, oh, rh, m)
+            } else {
+                rows::Cylinder::body(c, o, r, m)
+            };
+            let pivot = body.head_pivot();
+            let contains = |world: DVec3| {
+                let d = world - o;
+                if d.dot(up) < lowest {
+                    return false;
+                }
+                let p = r_inv * d;
+                if on_head {
+                    c.contains(pivot + head.transpose() * (p - pivot), m)
+                } else {
+                    c.contains(p, m)
+                }
+            };
+            rows::insert_inside(&self.grid, self.hull, &cyl, contains, &mut set);
         }
         set
     }
@@ -73,24 +90,11 @@ impl FrameScorer<'_> {
 
     /// Adds the hull voxels inside one arm's parts (at their poses) to `set`.
     pub fn add_arm_explained(&self, set: &mut VoxelSet, side: Side, poses: &[PartPose; 4]) {
-        let parts = arm_parts(side);
-        // Each part's bounding box first: most of the hull is far from an arm.
-        let boxes = parts.map(|p| {
+        for p in arm_parts(side) {
             let pose = &poses[p as usize];
-            let r = self.model.radii_cm(p)[0].max(self.model.radii_cm(p)[1]);
-            let a = pose.origin_cm;
-            let b = pose.origin_cm + pose.rotation * DVec3::new(0.0, 0.0, -self.model.length_cm(p));
-            (a.min(b) - DVec3::splat(r), a.max(b) + DVec3::splat(r))
-        });
-        for (&v, &c) in self.index.occupied.iter().zip(&self.index.centres) {
-            let hit = parts.iter().zip(&boxes).any(|(&p, (lo, hi))| {
-                c.cmpge(*lo).all()
-                    && c.cmple(*hi).all()
-                    && self.model.part_contains(p, &poses[p as usize], c)
-            });
-            if hit {
-                set.insert(v as usize);
-            }
+            let cyl = rows::Cylinder::arm(self.model, p, pose);
+            let contains = |c: DVec3| self.model.part_contains(p, pose, c);
+            rows::insert_inside(&self.grid, self.hull, &cyl, contains, set);
         }
     }
 }

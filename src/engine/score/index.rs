@@ -1,8 +1,6 @@
 //! What the scorer keeps of a hull ([`HullIndex`]), apart so the workbench keeps it with the
 //! frame shown.
 
-use glam::DVec3;
-
 use crate::engine::voxel::{Grid, VoxelSet};
 
 /// What scoring needs of a hull beyond its voxels, computed once per hull: a pose edit in the
@@ -12,8 +10,6 @@ use crate::engine::voxel::{Grid, VoxelSet};
 pub struct HullIndex {
     /// Linear indices of the hull's voxels.
     pub(super) occupied: Vec<u32>,
-    /// Their centres (world cm), in the same order.
-    pub(super) centres: Vec<DVec3>,
     /// The hull eroded once and twice (6-neighbourhood).
     pub(super) eroded: [VoxelSet; 2],
 }
@@ -23,10 +19,8 @@ impl HullIndex {
         let occupied: Vec<u32> = hull.indices().map(|i| i as u32).collect();
         let once = hull.eroded(grid.dims);
         let twice = once.eroded(grid.dims);
-        let centres = grid.centers_of(&occupied);
         Self {
             occupied,
-            centres,
             eroded: [once, twice],
         }
     }
