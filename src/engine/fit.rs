@@ -21,6 +21,7 @@
 //! Among equal scores the pose closest to the start wins, so unobservable parameters (twist
 //! of a straight arm) stay put instead of wandering. The criterion is [`super::score`]'s.
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::model::Part;
@@ -240,12 +241,13 @@ impl ArmSearch<'_, '_> {
             (config.coarse_step_deg, 2.0)
         };
         step = step.max(config.step_deg);
+        let mut candidates: Vec<[f64; 4]> = Vec::new();
         loop {
             let coarse = step > 2.0 * config.step_deg;
             let centre = *arm;
-            let mut best = self.score(arm, upper, fore, coarse);
             let per_dim = 2 * reach as usize + 1;
             let combos = per_dim.pow(dims.len() as u32);
+            candidates.clear();
             for combo in 0..combos {
                 let mut candidate = centre;
                 let mut c = combo;
@@ -255,10 +257,25 @@ impl ArmSearch<'_, '_> {
                     let [lo, hi] = self.limits[d];
                     candidate[d] = (centre[d] + o * step).clamp(lo, hi);
                 }
-                let s = self.score(&candidate, upper, fore, coarse);
+                // The centre, or a repeat (clamped at a limit), cannot beat itself.
+                if candidate != centre && !candidates.contains(&candidate) {
+                    candidates.push(candidate);
+                }
+            }
+            // Scored in parallel, taken in order (the first of the highest wins).
+            let (mut best, scores) = rayon::join(
+                || self.score(arm, upper, fore, coarse),
+                || {
+                    candidates
+                        .par_iter()
+                        .map(|c| self.score(c, upper, fore, coarse))
+                        .collect::<Vec<f64>>()
+                },
+            );
+            for (candidate, s) in candidates.iter().zip(scores) {
                 if s > best {
                     best = s;
-                    *arm = candidate;
+                    *arm = *candidate;
                 }
             }
             if step <= config.step_deg {

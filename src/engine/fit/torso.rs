@@ -1,6 +1,8 @@
 //! The torso's part of the fit: its own coordinate descent, and the refinement with the arms
 //! riding on it (see the [parent module](super)).
 
+use rayon::prelude::*;
+
 use super::{FitConfig, Part};
 use crate::engine::pose::{
     ArmAngles, BodyPose, Side, TORSO_PARAM_COUNT, TorsoPlacement, angles_from_directions,
@@ -58,21 +60,33 @@ pub fn fit_head(
     let mut reach = 2i32;
     loop {
         let centre = best;
-        let mut best_score = score(&centre, true);
+        let mut candidates: Vec<TorsoPlacement> = Vec::new();
         for i in -reach..=reach {
             for j in -reach..=reach {
-                if i == 0 && j == 0 {
-                    continue;
-                }
                 let mut candidate = centre;
                 candidate.head_tilt_deg[0] += f64::from(i) * step;
                 candidate.head_tilt_deg[1] += f64::from(j) * step;
                 model.clamp_torso(&mut candidate);
-                let s = score(&candidate, true);
-                if s > best_score {
-                    best_score = s;
-                    best = candidate;
+                // The centre, or a repeat (clamped at a limit), cannot beat itself.
+                if candidate != centre && !candidates.contains(&candidate) {
+                    candidates.push(candidate);
                 }
+            }
+        }
+        // Scored in parallel, taken in order (the first of the highest wins).
+        let (mut best_score, scores) = rayon::join(
+            || score(&centre, true),
+            || {
+                candidates
+                    .par_iter()
+                    .map(|c| score(c, true))
+                    .collect::<Vec<f64>>()
+            },
+        );
+        for (candidate, s) in candidates.iter().zip(scores) {
+            if s > best_score {
+                best_score = s;
+                best = *candidate;
             }
         }
         if step <= last {

@@ -128,22 +128,33 @@ impl Runner {
             hold_torso,
             arm_unit_deg: Some(self.arm_unit_deg),
         };
-        let mut result = fit::fit_with(scorer, &start, &project.fit, options);
-        if !hold_torso && model.torso == TorsoMode::Tracked {
-            // The chest's shape tells the yaw, which the trunk model barely feels: where it
-            // disagrees with the start, the fit from there too, and the better pose wins.
-            let depths = scorer.depths_up_to(fit::chest::core_depth(scorer));
-            if let Some(axis) = fit::chest::chest_axis(scorer, &depths, &start.placement)
-                && axis.turn_deg.abs() > CHEST_YAW_MIN_DEG
-            {
+        let torso_tracked = !hold_torso && model.torso == TorsoMode::Tracked;
+        // The chest's shape tells the yaw, which the trunk model barely feels: where it
+        // disagrees with the start, the fit from there too (at the same time), and the better
+        // pose wins.
+        let turned = torso_tracked
+            .then(|| {
+                let depths = scorer.depths_up_to(fit::chest::core_depth(scorer));
+                fit::chest::chest_axis(scorer, &depths, &start.placement)
+            })
+            .flatten()
+            .filter(|axis| axis.turn_deg.abs() > CHEST_YAW_MIN_DEG)
+            .map(|axis| {
                 let mut turned = start;
                 turned.placement = axis.placement;
                 model.clamp_torso(&mut turned.placement);
-                let other = fit::fit_with(scorer, &turned, &project.fit, options);
-                if other.score > result.score {
-                    result = other;
-                }
-            }
+                turned
+            });
+        let (mut result, other) = rayon::join(
+            || fit::fit_with(scorer, &start, &project.fit, options),
+            || turned.map(|t| fit::fit_with(scorer, &t, &project.fit, options)),
+        );
+        if let Some(other) = other
+            && other.score > result.score
+        {
+            result = other;
+        }
+        if torso_tracked {
             // A trunk that scores well under its recent frames has been left behind (a person
             // bending over faster than the descent's basin follows): the whole frame again
             // from the start leant forward and back, the head counter-tilted so that it keeps
@@ -151,12 +162,15 @@ impl Runner {
             let mut torso_score = scorer.torso_score(&result.placement, true);
             if self.torso_doubtful(torso_score) {
                 let lean = LEAN_RESTART_STEPS * 2.0 * project.fit.torso_coarse_step_cm;
-                for dir in [-1.0, 1.0] {
+                let leant_fit = |dir: f64| {
                     let mut leant = start;
                     leant.placement.lean_forward_deg += dir * lean;
                     leant.placement.head_tilt_deg[0] -= dir * lean;
                     model.clamp_torso(&mut leant.placement);
-                    let other = fit::fit_with(scorer, &leant, &project.fit, options);
+                    fit::fit_with(scorer, &leant, &project.fit, options)
+                };
+                let (back, forward) = rayon::join(|| leant_fit(-1.0), || leant_fit(1.0));
+                for other in [back, forward] {
                     if other.score > result.score {
                         result = other;
                         torso_score = scorer.torso_score(&result.placement, true);
