@@ -43,7 +43,7 @@ use super::fault::Fault;
 use super::filter::{FilterError, PoseFilterConfig};
 use super::fit;
 use super::model::ArmModel;
-use super::pipeline::{FramePipeline, PipelineError};
+use super::pipeline::{FrameOutcome, FramePipeline, PipelineError};
 use super::pose::{BodyPose, PARAM_COUNT, Side, TorsoPlacement, arm_in_world};
 use super::project::{InitialPose, Project};
 use super::silhouette::SilhouetteMode;
@@ -407,14 +407,18 @@ pub fn track_with(
     });
     let mut kept_bytes = 0;
     let mut pipeline_ms = Vec::new();
-    // Frames are decoded ahead on another thread while the current one is fitted (at most
-    // PREFETCH_FRAMES waiting), unless the volumes are reused.
+    // Frames are decoded, cut and carved ahead on another thread while the current one is
+    // fitted (at most PREFETCH_FRAMES waiting), unless the volumes are reused; only the
+    // person's part of the hull waits for the fit before it (its seed).
     std::thread::scope(|scope| -> Result<(), TrackError> {
         let (send, decoded) = std::sync::mpsc::sync_channel(PREFETCH_FRAMES);
         if reuse.is_none() {
             scope.spawn(move || {
                 for index in initial.frame..count {
-                    if send.send(pipeline.load_frame_tolerant(index)).is_err() {
+                    let carved = pipeline
+                        .process_tolerant(index)
+                        .map(FrameOutcome::into_hull);
+                    if send.send(carved).is_err() {
                         break;
                     }
                 }
@@ -429,12 +433,11 @@ pub fn track_with(
                 Some(frame) => Cow::Borrowed(frame),
                 None => {
                     let t = Instant::now();
-                    let loaded = match decoded.recv() {
-                        Ok(loaded) => loaded?,
-                        // No decoder (the reused volumes ran out): decode here.
-                        Err(_) => pipeline.load_frame_tolerant(index)?,
+                    let (hull, faults) = match decoded.recv() {
+                        Ok(carved) => carved?,
+                        // No decoder (the reused volumes ran out): carve here.
+                        Err(_) => pipeline.process_tolerant(index)?.into_hull(),
                     };
-                    let (hull, faults) = pipeline.process_loaded(&loaded)?.into_hull();
                     // The person is where the first run's torso was last (at the start: the
                     // initial pose).
                     let seed = trackers
