@@ -21,6 +21,9 @@
 //! Among equal scores the pose closest to the start wins, so unobservable parameters (twist
 //! of a straight arm) stay put instead of wandering. The criterion is [`super::score`]'s.
 
+use std::collections::HashMap;
+use std::sync::Mutex;
+
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -182,7 +185,16 @@ struct ArmSearch<'s, 'a> {
     explained: Option<&'s VoxelSet>,
     /// The motion prior: its centre (the frame's start) and cost per squared degree.
     prior: Option<([f64; 4], f64)>,
+    /// The parts' counts already taken, by part, lattice and the angles that place the part
+    /// (the upper arm's first three; the forearm's four): a search asks again for the
+    /// centre of each level, the polish for an upper arm its elbow does not move, the other
+    /// twists for their forearms' starts. A search's base, side and explained voxels never
+    /// change, so the counts are the same.
+    memo: Mutex<HashMap<PartKey, Counts>>,
 }
+
+/// [`ArmSearch::memo`]'s key: forearm or not, coarse or not, the angles' bits.
+type PartKey = (bool, bool, [u64; 4]);
 
 impl ArmSearch<'_, '_> {
     fn full(&self, arm: &[f64; 4]) -> [f64; PARAM_COUNT] {
@@ -192,28 +204,51 @@ impl ArmSearch<'_, '_> {
     }
 
     fn counts(&self, arm: &[f64; 4], upper: bool, fore: bool, coarse: bool) -> Counts {
-        let poses = self
-            .scorer
-            .model
-            .part_poses(&self.base.placement, &self.full(arm));
+        let poses = || {
+            self.scorer
+                .model
+                .part_poses(&self.base.placement, &self.full(arm))
+        };
         let [u, f] = arm_parts(self.side);
         let mut total = Counts::default();
         if upper {
-            total.add(
-                self.scorer
-                    .part_counts(u, &poses[u as usize], self.explained, coarse),
+            // The elbow does not move the upper arm.
+            let key = (
+                false,
+                coarse,
+                [arm[0], arm[1], arm[2], 0.0].map(f64::to_bits),
             );
+            total.add(self.memoised(key, || {
+                self.scorer
+                    .part_counts(u, &poses()[u as usize], self.explained, coarse)
+            }));
         }
         if fore {
-            total.add(self.scorer.part_counts_beside(
-                f,
-                &poses[f as usize],
-                Some((u, &poses[u as usize])),
-                self.explained,
-                coarse,
-            ));
+            let key = (true, coarse, arm.map(f64::to_bits));
+            total.add(self.memoised(key, || {
+                let poses = poses();
+                self.scorer.part_counts_beside(
+                    f,
+                    &poses[f as usize],
+                    Some((u, &poses[u as usize])),
+                    self.explained,
+                    coarse,
+                )
+            }));
         }
         total
+    }
+
+    fn memoised(&self, key: PartKey, counts: impl FnOnce() -> Counts) -> Counts {
+        // A poisoned lock only means another thread panicked mid-insert: count again.
+        if let Some(c) = self.memo.lock().ok().and_then(|m| m.get(&key).copied()) {
+            return c;
+        }
+        let c = counts();
+        if let Ok(mut m) = self.memo.lock() {
+            m.insert(key, c);
+        }
+        c
     }
 
     fn score(&self, arm: &[f64; 4], upper: bool, fore: bool, coarse: bool) -> f64 {
@@ -371,6 +406,7 @@ fn arm_search<'s, 'a>(
         base,
         explained,
         prior: None,
+        memo: Mutex::new(HashMap::new()),
     }
 }
 
