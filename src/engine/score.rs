@@ -30,6 +30,7 @@
 //! unmatched.
 
 use std::borrow::Cow;
+use std::collections::HashMap;
 use std::sync::Mutex;
 
 use glam::{DMat3, DVec3};
@@ -186,6 +187,34 @@ pub struct FrameScorer<'a> {
     /// ([`Self::torso_explained`]). Valid for the scorer's life: they depend only on the
     /// placement, the model's body and the hull, none of which a scorer changes.
     explained_cache: Mutex<Vec<(TorsoPlacement, VoxelSet)>>,
+    /// The torso's and the head's counts by placement taken so far (the descents come back
+    /// to the same placements, and every fit of a frame starts near the others): they depend
+    /// only on the placement's position, turn, lean and head tilt, and on the hull.
+    torso_memo: Mutex<HashMap<BodyKey, TorsoCounts>>,
+}
+
+/// [`FrameScorer::torso_memo`]'s key: the head alone or the whole torso, the lattice, and
+/// the bits of the placement's position, yaw, leans and head tilt.
+type BodyKey = (bool, bool, [u64; 8]);
+
+fn body_key(head_only: bool, coarse: bool, p: &TorsoPlacement) -> BodyKey {
+    let [x, y, z] = p.position_cm;
+    let [f, s] = p.head_tilt_deg;
+    (
+        head_only,
+        coarse,
+        [
+            x,
+            y,
+            z,
+            p.yaw_deg,
+            p.lean_forward_deg,
+            p.lean_side_deg,
+            f,
+            s,
+        ]
+        .map(f64::to_bits),
+    )
 }
 
 /// Placements whose torso voxels a scorer keeps: a tracked frame asks for its start's, its
@@ -258,6 +287,7 @@ impl<'a> FrameScorer<'a> {
             head,
             shell,
             explained_cache: Mutex::new(Vec::new()),
+            torso_memo: Mutex::new(HashMap::new()),
         }
     }
 
@@ -351,10 +381,30 @@ impl<'a> FrameScorer<'a> {
     /// The two-sided score of the neck and head (and the head's shell) alone, per sample:
     /// what the head's tilt changes.
     pub fn head_score(&self, placement: &TorsoPlacement, coarse: bool) -> f64 {
-        let (o, r) = self.head_frame(placement);
-        let mut c = self.lattice_counts(self.head.get(coarse), o, r);
-        c.shell = self.shell_hits(o, r, coarse);
+        let c = self.memoised(body_key(true, coarse, placement), || {
+            let (o, r) = self.head_frame(placement);
+            let mut c = self.lattice_counts(self.head.get(coarse), o, r);
+            c.shell = self.shell_hits(o, r, coarse);
+            c
+        });
         self.body_score(&c)
+    }
+
+    fn memoised(&self, key: BodyKey, counts: impl FnOnce() -> TorsoCounts) -> TorsoCounts {
+        // A poisoned lock only means another thread panicked mid-insert: count again.
+        if let Some(c) = self
+            .torso_memo
+            .lock()
+            .ok()
+            .and_then(|m| m.get(&key).copied())
+        {
+            return c;
+        }
+        let c = counts();
+        if let Ok(mut m) = self.torso_memo.lock() {
+            m.insert(key, c);
+        }
+        c
     }
 
     fn body_score(&self, c: &TorsoCounts) -> f64 {
@@ -369,6 +419,12 @@ impl<'a> FrameScorer<'a> {
 
     /// The torso's sample counts at a placement.
     pub fn torso_counts(&self, placement: &TorsoPlacement, coarse: bool) -> TorsoCounts {
+        self.memoised(body_key(false, coarse, placement), || {
+            self.count_torso(placement, coarse)
+        })
+    }
+
+    fn count_torso(&self, placement: &TorsoPlacement, coarse: bool) -> TorsoCounts {
         let r = placement.world_from_torso_rotation();
         let o = DVec3::from(placement.position_cm);
         let mut c = self.lattice_counts(self.trunk.get(coarse), o, r);
