@@ -276,14 +276,12 @@ impl ArmSearch<'_, '_> {
             (config.coarse_step_deg, 2.0)
         };
         step = step.max(config.step_deg);
-        let mut candidates: Vec<[f64; 4]> = Vec::new();
         loop {
             let coarse = step > 2.0 * config.step_deg;
             let centre = *arm;
             let per_dim = 2 * reach as usize + 1;
             let combos = per_dim.pow(dims.len() as u32);
-            candidates.clear();
-            for combo in 0..combos {
+            let candidates = (0..combos).map(|combo| {
                 let mut candidate = centre;
                 let mut c = combo;
                 for &d in dims {
@@ -292,27 +290,9 @@ impl ArmSearch<'_, '_> {
                     let [lo, hi] = self.limits[d];
                     candidate[d] = (centre[d] + o * step).clamp(lo, hi);
                 }
-                // The centre, or a repeat (clamped at a limit), cannot beat itself.
-                if candidate != centre && !candidates.contains(&candidate) {
-                    candidates.push(candidate);
-                }
-            }
-            // Scored in parallel, taken in order (the first of the highest wins).
-            let (mut best, scores) = rayon::join(
-                || self.score(arm, upper, fore, coarse),
-                || {
-                    candidates
-                        .par_iter()
-                        .map(|c| self.score(c, upper, fore, coarse))
-                        .collect::<Vec<f64>>()
-                },
-            );
-            for (candidate, s) in candidates.iter().zip(scores) {
-                if s > best {
-                    best = s;
-                    *arm = *candidate;
-                }
-            }
+                candidate
+            });
+            *arm = best_of(centre, candidates, |c| self.score(c, upper, fore, coarse));
             if step <= config.step_deg {
                 break;
             }
@@ -388,6 +368,35 @@ impl ArmSearch<'_, '_> {
         }
         best
     }
+}
+
+/// The first of the highest scoring of `candidates` that beats `centre`, else `centre`: what
+/// scoring them one by one in order and keeping any that beats the best so far gives, but
+/// scored in parallel. A candidate equal to the centre or to an earlier one (clamped at a
+/// limit) is not scored again: it cannot beat itself.
+pub(crate) fn best_of<T: Copy + PartialEq + Send + Sync>(
+    centre: T,
+    candidates: impl IntoIterator<Item = T>,
+    score: impl Fn(&T) -> f64 + Sync,
+) -> T {
+    let mut distinct: Vec<T> = Vec::new();
+    for c in candidates {
+        if c != centre && !distinct.contains(&c) {
+            distinct.push(c);
+        }
+    }
+    let (mut best_score, scores) = rayon::join(
+        || score(&centre),
+        || distinct.par_iter().map(&score).collect::<Vec<f64>>(),
+    );
+    let mut best = centre;
+    for (c, s) in distinct.into_iter().zip(scores) {
+        if s > best_score {
+            best_score = s;
+            best = c;
+        }
+    }
+    best
 }
 
 fn arm_search<'s, 'a>(
@@ -592,4 +601,54 @@ pub fn best_start(
         placement,
         params_deg: params,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    use super::best_of;
+
+    /// One by one in order, keeping any that beats the best so far.
+    fn one_by_one(centre: i32, candidates: &[i32], score: impl Fn(&i32) -> f64) -> i32 {
+        let (mut best, mut best_score) = (centre, score(&centre));
+        for c in candidates {
+            let s = score(c);
+            if s > best_score {
+                best_score = s;
+                best = *c;
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn the_parallel_choice_is_the_one_by_one_choice_with_ties_to_the_first() {
+        // Scores with many ties (a coarse hash), some candidates repeated or the centre.
+        let score = |c: &i32| f64::from((c.wrapping_mul(2_654_435_761_u32 as i32) >> 28) & 3);
+        for centre in 0..40 {
+            let candidates: Vec<i32> = (0..25).map(|i| (centre * 7 + i * 13) % 31).collect();
+            assert_eq!(
+                best_of(centre, candidates.iter().copied(), score),
+                one_by_one(centre, &candidates, score),
+                "centre {centre}"
+            );
+        }
+        // Nothing beats the centre: it stays, even against an equal score.
+        assert_eq!(best_of(5, [1, 2, 3], |_| 1.0), 5);
+        // The first of two equal best ones wins.
+        assert_eq!(best_of(0, [4, 9, 7], |&c| f64::from(c.min(7))), 9);
+    }
+
+    #[test]
+    fn repeats_and_the_centre_are_scored_once() {
+        let calls = AtomicUsize::new(0);
+        let score = |&c: &i32| {
+            calls.fetch_add(1, Ordering::Relaxed);
+            f64::from(c)
+        };
+        assert_eq!(best_of(2, [2, 3, 3, 1, 2, 3], score), 3);
+        // The centre once, then 3 and 1.
+        assert_eq!(calls.load(Ordering::Relaxed), 3);
+    }
 }

@@ -6,9 +6,7 @@
 //! reaches up or across), and the elbow inherits the error; the upper arm's voxels, long
 //! and free of the trunk, show where the shoulder really is.
 
-use rayon::prelude::*;
-
-use super::{FitConfig, arm_search};
+use super::{FitConfig, arm_search, best_of};
 use crate::engine::motion::SHOULDER_OFFSET_LIMIT_CM;
 use crate::engine::pose::{BodyPose, Side};
 use crate::engine::score::FrameScorer;
@@ -54,36 +52,14 @@ pub(super) fn fit_shoulders(
                 for dy in -reach..=reach {
                     for dz in -reach..=reach {
                         let offset = [dx, dy, dz].map(f64::from);
-                        let candidate = std::array::from_fn(|d| {
+                        candidates.push(std::array::from_fn(|d| {
                             (centre[d] + offset[d] * step)
                                 .clamp(-SHOULDER_OFFSET_LIMIT_CM, SHOULDER_OFFSET_LIMIT_CM)
-                        });
-                        // One that repeats the centre or an earlier candidate (clamped at
-                        // the limit) cannot score higher than it did.
-                        if candidate != centre && !candidates.contains(&candidate) {
-                            candidates.push(candidate);
-                        }
+                        }));
                     }
                 }
             }
-            // Scored in parallel, taken in order: the first of the highest wins, as one by
-            // one.
-            let (centre_score, scores) = rayon::join(
-                || score(centre, coarse),
-                || {
-                    candidates
-                        .par_iter()
-                        .map(|&c| score(c, coarse))
-                        .collect::<Vec<f64>>()
-                },
-            );
-            let mut best_score = centre_score;
-            for (&candidate, s) in candidates.iter().zip(scores) {
-                if s > best_score {
-                    best_score = s;
-                    best = candidate;
-                }
-            }
+            best = best_of(centre, candidates, |&c| score(c, coarse));
         }
         pose.placement.shoulder_offset_cm[i] = best;
         let s = arm_search(scorer, config, side, pose, Some(&explained));

@@ -1,9 +1,7 @@
 //! The torso's part of the fit: its own coordinate descent, and the refinement with the arms
 //! riding on it (see the [parent module](super)).
 
-use rayon::prelude::*;
-
-use super::{FitConfig, Part};
+use super::{FitConfig, Part, best_of};
 use crate::engine::pose::{
     ArmAngles, BodyPose, Side, TORSO_PARAM_COUNT, TorsoPlacement, angles_from_directions,
     arm_in_world,
@@ -67,28 +65,10 @@ pub fn fit_head(
                 candidate.head_tilt_deg[0] += f64::from(i) * step;
                 candidate.head_tilt_deg[1] += f64::from(j) * step;
                 model.clamp_torso(&mut candidate);
-                // The centre, or a repeat (clamped at a limit), cannot beat itself.
-                if candidate != centre && !candidates.contains(&candidate) {
-                    candidates.push(candidate);
-                }
+                candidates.push(candidate);
             }
         }
-        // Scored in parallel, taken in order (the first of the highest wins).
-        let (mut best_score, scores) = rayon::join(
-            || score(&centre, true),
-            || {
-                candidates
-                    .par_iter()
-                    .map(|c| score(c, true))
-                    .collect::<Vec<f64>>()
-            },
-        );
-        for (candidate, s) in candidates.iter().zip(scores) {
-            if s > best_score {
-                best_score = s;
-                best = *candidate;
-            }
-        }
+        best = best_of(centre, candidates, |c| score(c, true));
         if step <= last {
             break;
         }
