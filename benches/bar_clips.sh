@@ -5,7 +5,7 @@
 # Usage: benches/bar_clips.sh [OUT_DIR]   (prints one JSON line per clip and run, then the
 # lost frames summed per run). Which frames a run loses depends on the image noise, so compare
 # a change over more than one render: STUDIO_ARGS="--seed 2 --board-views 0" renders another
-# (the README's second render).
+# (the README's second render), --seed 3 a third.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-/tmp/voxarm-bar}
