@@ -229,7 +229,7 @@ impl FramePipeline {
     }
 
     /// [`Self::process_tolerant`] of a frame already decoded
-    /// ([`Self::load_frame_tolerant`]): the tracking loop decodes ahead on another thread.
+    /// ([`Self::load_frame_tolerant`]).
     pub fn process_loaded(
         &self,
         loaded: &[Result<RgbImage, FaultKind>],

@@ -495,8 +495,9 @@ pub fn torso_observable(project: &Project) -> bool {
         )
 }
 
-/// Frames the tracking loop decodes ahead of the one it fits: enough to hide a slow read,
-/// few enough to stay a few megabytes (4 cameras of 640 x 480 are 3.7 MB a frame).
+/// Frames the tracking loop decodes, cuts and carves ahead of the one it fits: enough to hide
+/// a slow read, few enough to stay a few megabytes (a hull and its skin labels are under
+/// 1 MB a frame at the paper's grid).
 pub const PREFETCH_FRAMES: usize = 2;
 
 /// Frame rate assumed when the project names none (the paper's era of video).
