@@ -90,7 +90,8 @@ impl Cylinder {
         let qa = step.x * step.x * self.inv_a2 + step.y * step.y * self.inv_b2;
         let qb = 2.0 * (start.x * step.x * self.inv_a2 + start.y * step.y * self.inv_b2);
         let qc = start.x * start.x * self.inv_a2 + start.y * start.y * self.inv_b2 - 1.0;
-        let (mut t0, mut t1) = if qa > 1e-12 {
+        // Any row not parallel to the axis (a tiny `qa` only puts the roots far out).
+        let (mut t0, mut t1) = if qa > 0.0 {
             let disc = qb * qb - 4.0 * qa * qc;
             if disc <= 0.0 {
                 return None;
@@ -104,7 +105,7 @@ impl Cylinder {
         };
         // The caps.
         let [z0, z1] = self.z;
-        if step.z.abs() > 1e-12 {
+        if step.z != 0.0 {
             let (za, zb) = ((z0 - start.z) / step.z, (z1 - start.z) / step.z);
             t0 = t0.max(za.min(zb));
             t1 = t1.min(za.max(zb));
