@@ -153,3 +153,43 @@ fn tracking_bad_input_gives_typed_errors() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The fit scores its candidates in parallel (`fit::best_of`, the torso descent's two
+/// steps, the chest's second start beside the main fit) but takes them in order: one thread
+/// or two, every frame comes out the same, bit for bit.
+#[test]
+fn tracking_on_one_thread_or_two_gives_the_same_poses() {
+    let dir = std::env::temp_dir().join(format!("voxarm-test-threads-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let config = StudioConfig {
+        frames: 24,
+        ..StudioConfig::default()
+    };
+    studio::generate(&config, &dir, &|_, _| {}, &AtomicBool::new(false)).unwrap();
+    let path = dir.join("project.json");
+    let project = calibrate(&path);
+    let run_on = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let runs = pool
+            .install(|| track_runs(project.clone(), &path, track::KalmanRuns::Both))
+            .unwrap();
+        runs.into_iter().map(|r| r.frames).collect::<Vec<_>>()
+    };
+    let (one, two) = (run_on(1), run_on(2));
+    assert_eq!((one.len(), two.len()), (2, 2));
+    for (a, b) in one.iter().zip(&two) {
+        assert!(
+            a.len() >= 23 && a.len() == b.len(),
+            "{} and {} frames",
+            a.len(),
+            b.len()
+        );
+        for (fa, fb) in a.iter().zip(b) {
+            assert_eq!(fa, fb, "frame {}", fa.index);
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
