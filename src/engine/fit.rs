@@ -21,12 +21,9 @@
 //! Among equal scores the pose closest to the start wins, so unobservable parameters (twist
 //! of a straight arm) stay put instead of wandering. The criterion is [`super::score`]'s.
 
-use std::collections::HashMap;
-use std::sync::Mutex;
-
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use super::memo::Memo;
 use super::model::Part;
 use super::pose::{BodyPose, PARAM_COUNT, Side, TorsoPlacement};
 use super::score::{Counts, Criterion, FrameScorer, ScoreWeights, arm_parts};
@@ -35,10 +32,12 @@ use crate::engine::body::TorsoMode;
 
 pub mod auto;
 pub mod chest;
+mod choose;
 pub mod global;
 mod shoulder;
 mod torso;
 
+pub(crate) use choose::best_of;
 use torso::refine_torso_with_arms;
 pub use torso::{fit_head, fit_torso};
 
@@ -190,7 +189,7 @@ struct ArmSearch<'s, 'a> {
     /// centre of each level, the polish for an upper arm its elbow does not move, the other
     /// twists for their forearms' starts. A search's base, side and explained voxels never
     /// change, so the counts are the same.
-    memo: Mutex<HashMap<PartKey, Counts>>,
+    memo: Memo<PartKey, Counts>,
 }
 
 /// [`ArmSearch::memo`]'s key: forearm or not, coarse or not, the angles' bits.
@@ -218,14 +217,14 @@ impl ArmSearch<'_, '_> {
                 coarse,
                 [arm[0], arm[1], arm[2], 0.0].map(f64::to_bits),
             );
-            total.add(self.memoised(key, || {
+            total.add(self.memo.get_or_compute(key, || {
                 self.scorer
                     .part_counts(u, &poses()[u as usize], self.explained, coarse)
             }));
         }
         if fore {
             let key = (true, coarse, arm.map(f64::to_bits));
-            total.add(self.memoised(key, || {
+            total.add(self.memo.get_or_compute(key, || {
                 let poses = poses();
                 self.scorer.part_counts_beside(
                     f,
@@ -237,18 +236,6 @@ impl ArmSearch<'_, '_> {
             }));
         }
         total
-    }
-
-    fn memoised(&self, key: PartKey, counts: impl FnOnce() -> Counts) -> Counts {
-        // A poisoned lock only means another thread panicked mid-insert: count again.
-        if let Some(c) = self.memo.lock().ok().and_then(|m| m.get(&key).copied()) {
-            return c;
-        }
-        let c = counts();
-        if let Ok(mut m) = self.memo.lock() {
-            m.insert(key, c);
-        }
-        c
     }
 
     fn score(&self, arm: &[f64; 4], upper: bool, fore: bool, coarse: bool) -> f64 {
@@ -370,35 +357,6 @@ impl ArmSearch<'_, '_> {
     }
 }
 
-/// The first of the highest scoring of `candidates` that beats `centre`, else `centre`: what
-/// scoring them one by one in order and keeping any that beats the best so far gives, but
-/// scored in parallel. A candidate equal to the centre or to an earlier one (clamped at a
-/// limit) is not scored again: it cannot beat itself.
-pub(crate) fn best_of<T: Copy + PartialEq + Send + Sync>(
-    centre: T,
-    candidates: impl IntoIterator<Item = T>,
-    score: impl Fn(&T) -> f64 + Sync,
-) -> T {
-    let mut distinct: Vec<T> = Vec::new();
-    for c in candidates {
-        if c != centre && !distinct.contains(&c) {
-            distinct.push(c);
-        }
-    }
-    let (mut best_score, scores) = rayon::join(
-        || score(&centre),
-        || distinct.par_iter().map(&score).collect::<Vec<f64>>(),
-    );
-    let mut best = centre;
-    for (c, s) in distinct.into_iter().zip(scores) {
-        if s > best_score {
-            best_score = s;
-            best = c;
-        }
-    }
-    best
-}
-
 fn arm_search<'s, 'a>(
     scorer: &'s FrameScorer<'a>,
     config: &'s FitConfig,
@@ -415,7 +373,7 @@ fn arm_search<'s, 'a>(
         base,
         explained,
         prior: None,
-        memo: Mutex::new(HashMap::new()),
+        memo: Memo::default(),
     }
 }
 
@@ -601,54 +559,4 @@ pub fn best_start(
         placement,
         params_deg: params,
     })
-}
-
-#[cfg(test)]
-mod tests {
-    use std::sync::atomic::{AtomicUsize, Ordering};
-
-    use super::best_of;
-
-    /// One by one in order, keeping any that beats the best so far.
-    fn one_by_one(centre: i32, candidates: &[i32], score: impl Fn(&i32) -> f64) -> i32 {
-        let (mut best, mut best_score) = (centre, score(&centre));
-        for c in candidates {
-            let s = score(c);
-            if s > best_score {
-                best_score = s;
-                best = *c;
-            }
-        }
-        best
-    }
-
-    #[test]
-    fn the_parallel_choice_is_the_one_by_one_choice_with_ties_to_the_first() {
-        // Scores with many ties (a coarse hash), some candidates repeated or the centre.
-        let score = |c: &i32| f64::from((c.wrapping_mul(2_654_435_761_u32 as i32) >> 28) & 3);
-        for centre in 0..40 {
-            let candidates: Vec<i32> = (0..25).map(|i| (centre * 7 + i * 13) % 31).collect();
-            assert_eq!(
-                best_of(centre, candidates.iter().copied(), score),
-                one_by_one(centre, &candidates, score),
-                "centre {centre}"
-            );
-        }
-        // Nothing beats the centre: it stays, even against an equal score.
-        assert_eq!(best_of(5, [1, 2, 3], |_| 1.0), 5);
-        // The first of two equal best ones wins.
-        assert_eq!(best_of(0, [4, 9, 7], |&c| f64::from(c.min(7))), 9);
-    }
-
-    #[test]
-    fn repeats_and_the_centre_are_scored_once() {
-        let calls = AtomicUsize::new(0);
-        let score = |&c: &i32| {
-            calls.fetch_add(1, Ordering::Relaxed);
-            f64::from(c)
-        };
-        assert_eq!(best_of(2, [2, 3, 3, 1, 2, 3], score), 3);
-        // The centre once, then 3 and 1.
-        assert_eq!(calls.load(Ordering::Relaxed), 3);
-    }
 }

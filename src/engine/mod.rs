@@ -27,6 +27,7 @@ pub mod io;
 pub mod lens;
 pub mod marks;
 pub mod mask;
+pub mod memo;
 pub mod model;
 pub mod motion;
 pub mod pipeline;

@@ -30,12 +30,12 @@
 //! unmatched.
 
 use std::borrow::Cow;
-use std::collections::HashMap;
 use std::sync::Mutex;
 
 use glam::{DMat3, DVec3};
 use serde::{Deserialize, Serialize};
 
+use super::memo::Memo;
 use super::model::{ArmModel, Part, PartPose};
 use super::pose::{PARAM_COUNT, Side, TorsoPlacement};
 use super::voxel::{Grid, VoxelSet};
@@ -190,7 +190,7 @@ pub struct FrameScorer<'a> {
     /// The torso's and the head's counts by placement taken so far (the descents come back
     /// to the same placements, and every fit of a frame starts near the others): they depend
     /// only on the placement's position, turn, lean and head tilt, and on the hull.
-    torso_memo: Mutex<HashMap<BodyKey, TorsoCounts>>,
+    torso_memo: Memo<BodyKey, TorsoCounts>,
 }
 
 /// [`FrameScorer::torso_memo`]'s key: the head alone or the whole torso, the lattice, and
@@ -287,7 +287,7 @@ impl<'a> FrameScorer<'a> {
             head,
             shell,
             explained_cache: Mutex::new(Vec::new()),
-            torso_memo: Mutex::new(HashMap::new()),
+            torso_memo: Memo::default(),
         }
     }
 
@@ -381,30 +381,15 @@ impl<'a> FrameScorer<'a> {
     /// The two-sided score of the neck and head (and the head's shell) alone, per sample:
     /// what the head's tilt changes.
     pub fn head_score(&self, placement: &TorsoPlacement, coarse: bool) -> f64 {
-        let c = self.memoised(body_key(true, coarse, placement), || {
-            let (o, r) = self.head_frame(placement);
-            let mut c = self.lattice_counts(self.head.get(coarse), o, r);
-            c.shell = self.shell_hits(o, r, coarse);
-            c
-        });
-        self.body_score(&c)
-    }
-
-    fn memoised(&self, key: BodyKey, counts: impl FnOnce() -> TorsoCounts) -> TorsoCounts {
-        // A poisoned lock only means another thread panicked mid-insert: count again.
-        if let Some(c) = self
+        let c = self
             .torso_memo
-            .lock()
-            .ok()
-            .and_then(|m| m.get(&key).copied())
-        {
-            return c;
-        }
-        let c = counts();
-        if let Ok(mut m) = self.torso_memo.lock() {
-            m.insert(key, c);
-        }
-        c
+            .get_or_compute(body_key(true, coarse, placement), || {
+                let (o, r) = self.head_frame(placement);
+                let mut c = self.lattice_counts(self.head.get(coarse), o, r);
+                c.shell = self.shell_hits(o, r, coarse);
+                c
+            });
+        self.body_score(&c)
     }
 
     fn body_score(&self, c: &TorsoCounts) -> f64 {
@@ -419,9 +404,10 @@ impl<'a> FrameScorer<'a> {
 
     /// The torso's sample counts at a placement.
     pub fn torso_counts(&self, placement: &TorsoPlacement, coarse: bool) -> TorsoCounts {
-        self.memoised(body_key(false, coarse, placement), || {
-            self.count_torso(placement, coarse)
-        })
+        self.torso_memo
+            .get_or_compute(body_key(false, coarse, placement), || {
+                self.count_torso(placement, coarse)
+            })
     }
 
     fn count_torso(&self, placement: &TorsoPlacement, coarse: bool) -> TorsoCounts {

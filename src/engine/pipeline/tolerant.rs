@@ -225,15 +225,7 @@ impl FramePipeline {
     /// Decode, silhouettes and carve of one frame, leaving out the cameras with a fault
     /// (see the module doc). Errors only for what is not about this frame.
     pub fn process_tolerant(&self, index: usize) -> Result<FrameOutcome, PipelineError> {
-        self.process_loaded(&self.load_frame_tolerant(index)?)
-    }
-
-    /// [`Self::process_tolerant`] of a frame already decoded
-    /// ([`Self::load_frame_tolerant`]).
-    pub fn process_loaded(
-        &self,
-        loaded: &[Result<RgbImage, FaultKind>],
-    ) -> Result<FrameOutcome, PipelineError> {
+        let loaded = self.load_frame_tolerant(index)?;
         let faults = loaded
             .iter()
             .zip(&self.project.cameras)

@@ -34,7 +34,7 @@ impl FrameScorer<'_> {
     fn rasterise_torso(&self, placement: &TorsoPlacement) -> VoxelSet {
         let r = placement.world_from_torso_rotation();
         let r_inv = r.transpose();
-        let head = placement.head_rotation();
+        let head_inv = placement.head_rotation().transpose();
         let o = DVec3::from(placement.position_cm);
         let mut set = VoxelSet::new(self.hull.len());
         // Below the trunk (the legs, most of a standing person's hull) nothing is the
@@ -44,6 +44,7 @@ impl FrameScorer<'_> {
         let lowest = body.trunk.z_cm[0] - EXPLAINED_MARGIN_CM;
         let (oh, rh) = self.head_frame(placement);
         let m = EXPLAINED_MARGIN_CM;
+        let pivot = body.head_pivot();
         for (c, on_head) in [
             (&body.trunk, false),
             (&body.shoulders, false),
@@ -55,7 +56,6 @@ impl FrameScorer<'_> {
             } else {
                 rows::Cylinder::body(c, o, r, m)
             };
-            let pivot = body.head_pivot();
             let contains = |world: DVec3| {
                 let d = world - o;
                 if d.dot(up) < lowest {
@@ -63,7 +63,7 @@ impl FrameScorer<'_> {
                 }
                 let p = r_inv * d;
                 if on_head {
-                    c.contains(pivot + head.transpose() * (p - pivot), m)
+                    c.contains(pivot + head_inv * (p - pivot), m)
                 } else {
                     c.contains(p, m)
                 }
