@@ -21,10 +21,12 @@
 //! Among equal scores the pose closest to the start wins, so unobservable parameters (twist
 //! of a straight arm) stay put instead of wandering. The criterion is [`super::score`]'s.
 
+use std::sync::{Arc, OnceLock};
+
 use serde::{Deserialize, Serialize};
 
 use super::memo::Memo;
-use super::model::Part;
+use super::model::{Part, PartPose};
 use super::pose::{BodyPose, PARAM_COUNT, Side, TorsoPlacement};
 use super::score::{Counts, Criterion, FrameScorer, ScoreWeights, arm_parts};
 use super::voxel::VoxelSet;
@@ -189,7 +191,10 @@ struct ArmSearch<'s, 'a> {
     /// centre of each level, the polish for an upper arm its elbow does not move, the other
     /// twists for their forearms' starts. A search's base, side and explained voxels never
     /// change, so the counts are the same.
-    memo: Memo<PartKey, Counts>,
+    memo: Memo<PartKey, (Counts, f64)>,
+    /// The cells the torso and the other arm cover in the cameras' views, when the
+    /// criterion weighs view coverage ([`FrameScorer::cover_base`]).
+    cover_base: OnceLock<Option<Arc<Vec<u64>>>>,
 }
 
 /// [`ArmSearch::memo`]'s key: forearm or not, coarse or not, the angles' bits.
@@ -202,14 +207,28 @@ impl ArmSearch<'_, '_> {
         p
     }
 
-    fn counts(&self, arm: &[f64; 4], upper: bool, fore: bool, coarse: bool) -> Counts {
+    /// The counts of the parts asked for, and the view coverage they add
+    /// ([`FrameScorer::part_cover_reward`], 0 without it).
+    fn counts(&self, arm: &[f64; 4], upper: bool, fore: bool, coarse: bool) -> (Counts, f64) {
         let poses = || {
             self.scorer
                 .model
                 .part_poses(&self.base.placement, &self.full(arm))
         };
         let [u, f] = arm_parts(self.side);
+        let cover = |part: Part, poses: &[PartPose; 4]| {
+            let base = self.cover_base.get_or_init(|| {
+                (self.config.criterion == Criterion::TwoSided)
+                    .then(|| self.explained.and_then(|e| self.scorer.cover_base(e)))
+                    .flatten()
+            });
+            base.as_ref().map_or(0.0, |base| {
+                self.scorer
+                    .part_cover_reward(part, &poses[part as usize], base, coarse)
+            })
+        };
         let mut total = Counts::default();
+        let mut reward = 0.0;
         if upper {
             // The elbow does not move the upper arm.
             let key = (
@@ -217,32 +236,45 @@ impl ArmSearch<'_, '_> {
                 coarse,
                 [arm[0], arm[1], arm[2], 0.0].map(f64::to_bits),
             );
-            total.add(self.memo.get_or_compute(key, || {
-                self.scorer
-                    .part_counts(u, &poses()[u as usize], self.explained, coarse)
-            }));
+            let (c, r) = self.memo.get_or_compute(key, || {
+                let poses = poses();
+                (
+                    self.scorer
+                        .part_counts(u, &poses[u as usize], self.explained, coarse),
+                    cover(u, &poses),
+                )
+            });
+            total.add(c);
+            reward += r;
         }
         if fore {
             let key = (true, coarse, arm.map(f64::to_bits));
-            total.add(self.memo.get_or_compute(key, || {
+            let (c, r) = self.memo.get_or_compute(key, || {
                 let poses = poses();
-                self.scorer.part_counts_beside(
-                    f,
-                    &poses[f as usize],
-                    Some((u, &poses[u as usize])),
-                    self.explained,
-                    coarse,
+                (
+                    self.scorer.part_counts_beside(
+                        f,
+                        &poses[f as usize],
+                        Some((u, &poses[u as usize])),
+                        self.explained,
+                        coarse,
+                    ),
+                    cover(f, &poses),
                 )
-            }));
+            });
+            total.add(c);
+            reward += r;
         }
-        total
+        (total, reward)
     }
 
     fn score(&self, arm: &[f64; 4], upper: bool, fore: bool, coarse: bool) -> f64 {
-        let c = self.counts(arm, upper, fore, coarse);
+        let (c, cover) = self.counts(arm, upper, fore, coarse);
         let value = match self.config.criterion {
             Criterion::Paper => c.ratio(),
-            Criterion::TwoSided => c.two_sided(&self.config.weights),
+            Criterion::TwoSided => {
+                c.two_sided(&self.config.weights) + cover / c.total.max(1) as f64
+            }
         };
         let prior = self.prior.map_or(0.0, |(centre, per_deg2)| {
             per_deg2 * squared_deg2(arm, &centre)
@@ -374,6 +406,7 @@ fn arm_search<'s, 'a>(
         explained,
         prior: None,
         memo: Memo::default(),
+        cover_base: OnceLock::new(),
     }
 }
 

@@ -30,11 +30,12 @@
 //! unmatched.
 
 use std::borrow::Cow;
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 use glam::{DMat3, DVec3};
 use serde::{Deserialize, Serialize};
 
+use super::camera::Camera;
 use super::memo::Memo;
 use super::model::{ArmModel, Part, PartPose};
 use super::pose::{PARAM_COUNT, Side, TorsoPlacement};
@@ -43,8 +44,10 @@ use super::voxel::{Grid, VoxelSet};
 mod explained;
 mod index;
 mod rows;
+mod views;
 
 pub use index::HullIndex;
+pub use views::{ViewCells, auto_visible_weight, rig_observability};
 
 /// A part with less than this share of its volume inside the grid cannot be judged.
 pub const MIN_INSIDE_SHARE: f64 = 0.3;
@@ -76,6 +79,43 @@ pub struct ScoreWeights {
     /// Share of a torso hit's reward that depends on its depth in the hull (0: every hit
     /// earns 1; 1: a surface voxel earns 1/[`DEPTH_LEVELS`]).
     pub depth: f64,
+    /// Reward per unit of the torso's view coverage ([`views`]: the mean over the cameras of
+    /// the share of the hull's projection that the trunk's and head's projection covers),
+    /// added to the torso's per-sample score. 0 leaves it out (no cameras needed).
+    pub silhouette: f64,
+    /// Reward per arm sample of the part's visibility beside the torso and the other arm
+    /// ([`FrameScorer::part_cover_reward`]): a number (0 leaves it out), or `"auto"`: from
+    /// how much ghost volume the rig leaves ([`views::auto_visible_weight`]).
+    pub visible: ViewWeight,
+}
+
+/// A weight given, or derived from the cameras: `"auto"` or a number >= 0 in the project.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ViewWeight {
+    #[default]
+    Auto,
+    #[serde(untagged)]
+    Fixed(f64),
+}
+
+impl<'de> Deserialize<'de> for ViewWeight {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Raw {
+            Number(f64),
+            Text(String),
+        }
+        const WANT: &str = "\"auto\" (from the cameras) or a weight >= 0 (0 leaves the term out)";
+        match Raw::deserialize(d).map_err(|_| D::Error::custom(format!("expected {WANT}")))? {
+            Raw::Number(w) if w.is_finite() && w >= 0.0 => Ok(Self::Fixed(w)),
+            Raw::Text(t) if t == "auto" => Ok(Self::Auto),
+            Raw::Number(w) => Err(D::Error::custom(format!("expected {WANT}, not {w}"))),
+            Raw::Text(t) => Err(D::Error::custom(format!("expected {WANT}, not \"{t}\""))),
+        }
+    }
 }
 
 impl Default for ScoreWeights {
@@ -86,6 +126,8 @@ impl Default for ScoreWeights {
             miss: 1.0,
             shell: 1.0,
             depth: 1.0,
+            silhouette: 0.0,
+            visible: ViewWeight::Auto,
         }
     }
 }
@@ -133,7 +175,7 @@ impl Counts {
 }
 
 /// Sample counts of the torso at a placement.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct TorsoCounts {
     /// Samples of the trunk, neck and head.
     pub body: usize,
@@ -145,6 +187,8 @@ pub struct TorsoCounts {
     /// Sum over the hits of their depth in the hull (1 on its surface, up to
     /// [`DEPTH_LEVELS`]).
     pub depth: usize,
+    /// The trunk's and head's view coverage ([`views`]), 0 without cameras.
+    pub cover: f64,
 }
 
 /// A torso sample in the hull earns its depth (1 on the hull's surface, 2 one voxel in, 3
@@ -191,6 +235,18 @@ pub struct FrameScorer<'a> {
     /// to the same placements, and every fit of a frame starts near the others): they depend
     /// only on the placement's position, turn, lean and head tilt, and on the hull.
     torso_memo: Memo<BodyKey, TorsoCounts>,
+    /// Each hull voxel's cells in the cameras, for the view coverage (only with a
+    /// silhouette weight and cameras, [`Self::with_views`]).
+    views: Option<ViewCells>,
+    /// [`ScoreWeights::visible`] resolved ([`Self::with_views`]).
+    visible: f64,
+    /// The cells of the last explained sets asked for ([`Self::cover_base`]), by value.
+    cover_cache: Mutex<Vec<(VoxelSet, Arc<Vec<u64>>)>>,
+}
+
+/// The torso's coarse lattice spacing at a voxel size: never under a voxel or over 2 cm.
+fn body_spacing_cm(voxel_cm: f64) -> f64 {
+    (2.0 * voxel_cm).min(2.0).max(voxel_cm)
 }
 
 /// [`FrameScorer::torso_memo`]'s key: the head alone or the whole torso, the lattice, and
@@ -260,7 +316,7 @@ impl<'a> FrameScorer<'a> {
         });
         // The torso is large and smooth: its coarse lattice is also its fine one beyond
         // 1 cm voxels (the body's spacing never goes under a voxel or over 2 cm).
-        let body_spacing = (2.0 * s).min(2.0).max(s);
+        let body_spacing = body_spacing_cm(s);
         let trunk = Lattices {
             fine: model.body.trunk_samples(s.max(1.0)),
             coarse: model.body.trunk_samples(body_spacing),
@@ -288,7 +344,53 @@ impl<'a> FrameScorer<'a> {
             shell,
             explained_cache: Mutex::new(Vec::new()),
             torso_memo: Memo::default(),
+            views: None,
+            visible: 0.0,
+            cover_cache: Mutex::new(Vec::new()),
         }
+    }
+
+    /// This scorer with the torso's view coverage taken from `cameras` (those the hull was
+    /// carved from), when the weights give it a say.
+    #[must_use]
+    pub fn with_views(mut self, cameras: &[Camera]) -> Self {
+        if cameras.is_empty() || self.index.occupied.is_empty() {
+            return self;
+        }
+        self.visible = match self.weights.visible {
+            ViewWeight::Fixed(w) => w,
+            ViewWeight::Auto => {
+                let middle = self
+                    .index
+                    .occupied
+                    .iter()
+                    .map(|&v| self.grid.center_of_index(v as usize))
+                    .sum::<DVec3>()
+                    / self.index.occupied.len() as f64;
+                let width = 2.0 * self.model.body.trunk.radii_cm[1];
+                views::auto_visible_weight(
+                    views::rig_observability(cameras, middle),
+                    self.grid.voxel_cm,
+                    width,
+                )
+            }
+        };
+        if self.weights.silhouette > 0.0 || self.visible > 0.0 {
+            let spacing = self.cover_spacing_cm();
+            self.views = Some(ViewCells::new(&self.grid, self.hull, cameras, spacing));
+        }
+        self
+    }
+
+    /// The arms' visibility weight in use ([`ScoreWeights::visible`] resolved against the
+    /// cameras; 0 without them).
+    pub fn visible_weight(&self) -> f64 {
+        self.visible
+    }
+
+    /// The spacing the view cells are sized for: the torso's coarse lattice's.
+    fn cover_spacing_cm(&self) -> f64 {
+        body_spacing_cm(self.grid.voxel_cm)
     }
 
     /// This scorer with the criterion's weights (the project's `fit.weights`).
@@ -372,6 +474,67 @@ impl<'a> FrameScorer<'a> {
         c
     }
 
+    /// The cells of `explained`'s hull voxels in every camera: what an arm's view coverage
+    /// is counted beyond ([`Self::part_cover_reward`]); `None` without views.
+    pub fn cover_base(&self, explained: &VoxelSet) -> Option<Arc<Vec<u64>>> {
+        let views = self.views.as_ref()?;
+        if let Ok(cache) = self.cover_cache.lock()
+            && let Some((_, set)) = cache.iter().find(|(e, _)| e == explained)
+        {
+            return Some(Arc::clone(set));
+        }
+        let mut set = views.empty();
+        for v in explained.indices().filter(|&v| self.hull.contains(v)) {
+            views.mark(&mut set, v);
+        }
+        let set = Arc::new(set);
+        if let Ok(mut cache) = self.cover_cache.lock() {
+            if cache.len() >= TORSO_SETS_KEPT {
+                cache.remove(0);
+            }
+            cache.push((explained.clone(), Arc::clone(&set)));
+        }
+        Some(set)
+    }
+
+    /// How visible a part at a pose is beyond `base` ([`Self::cover_base`]), in sample units:
+    /// the [`ScoreWeights::visible`] weight times the part's samples on that lattice times
+    /// the share of the part's cells (those of its samples' arm voxels) that `base` does not
+    /// hold, averaged over the cameras. An arm lying in ghost volume in front of or behind
+    /// the trunk is hidden by the trunk in every view; a real arm shows beside it in most. A
+    /// share, not the cells gained, so that a forearm is not drawn into the unmodelled hand
+    /// or the legs to cover more of their silhouette (the cells gained, weighted as the
+    /// torso's coverage, lost 207 to 226 BAR frames over three renders against 86).
+    /// 0 without views.
+    pub fn part_cover_reward(
+        &self,
+        part: Part,
+        pose: &PartPose,
+        base: &[u64],
+        coarse: bool,
+    ) -> f64 {
+        let Some(views) = &self.views else {
+            return 0.0;
+        };
+        let (mut own, mut new) = (views.empty(), views.empty());
+        // The coarse lattice where its spacing is the cells' ([`Self::with_views`]).
+        let lattice = &self.arms[part as usize];
+        let samples = if 2.0 * self.grid.voxel_cm <= self.cover_spacing_cm() {
+            &lattice.coarse
+        } else {
+            &lattice.fine
+        };
+        for &local in samples {
+            if let Some(v) = self.voxel(pose.origin_cm + pose.rotation * local)
+                && self.arm_voxels.contains(v)
+            {
+                views.mark(&mut own, v);
+                views.mark_new(&mut new, base, v);
+            }
+        }
+        self.visible * views.mean_share(&own, &new) * lattice.get(coarse).len() as f64
+    }
+
     /// The two-sided score of the torso (trunk, neck, head and the head's shell) per body
     /// sample.
     pub fn torso_score(&self, placement: &TorsoPlacement, coarse: bool) -> f64 {
@@ -400,6 +563,7 @@ impl<'a> FrameScorer<'a> {
         let reward = (1.0 - w) * c.hit as f64 + w * c.depth as f64 / DEPTH_LEVELS as f64;
         (reward - self.weights.miss * c.miss as f64 - self.weights.shell * c.shell as f64)
             / c.body as f64
+            + self.weights.silhouette * c.cover
     }
 
     /// The torso's sample counts at a placement.
@@ -421,6 +585,20 @@ impl<'a> FrameScorer<'a> {
         c.miss += h.miss;
         c.depth += h.depth;
         c.shell = self.shell_hits(oh, rh, coarse);
+        if let Some(views) = &self.views {
+            // On the coarse lattices, whose spacing the cells are sized for.
+            let mut covered = views.empty();
+            for (samples, o, r) in [(&self.trunk.coarse, o, r), (&self.head.coarse, oh, rh)] {
+                for &local in samples {
+                    if let Some(v) = self.voxel(o + r * local)
+                        && self.hull.contains(v)
+                    {
+                        views.mark(&mut covered, v);
+                    }
+                }
+            }
+            c.cover = views.coverage(&covered);
+        }
         c
     }
 
@@ -509,6 +687,11 @@ impl<'a> FrameScorer<'a> {
                 false,
             ));
             total += c.explained_new as f64 - w.miss * c.missed as f64;
+            if let Some(base) = self.cover_base(&explained) {
+                for p in [upper, fore] {
+                    total += self.part_cover_reward(p, &poses[p as usize], &base, false);
+                }
+            }
             samples += c.total as f64;
             if side == Side::Left {
                 self.add_arm_explained(&mut explained, side, &poses);
@@ -580,5 +763,32 @@ pub fn arm_parts(side: Side) -> [Part; 2] {
     match side {
         Side::Left => [Part::LeftUpperArm, Part::LeftForearm],
         Side::Right => [Part::RightUpperArm, Part::RightForearm],
+    }
+}
+
+#[cfg(test)]
+mod view_weight_tests {
+    use super::ViewWeight;
+
+    #[test]
+    fn a_view_weight_is_auto_or_a_number_and_says_so_otherwise() {
+        let parse = |t: &str| serde_json::from_str::<ViewWeight>(t);
+        assert_eq!(parse("\"auto\"").unwrap(), ViewWeight::Auto);
+        assert_eq!(parse("0.5").unwrap(), ViewWeight::Fixed(0.5));
+        assert_eq!(
+            serde_json::to_string(&ViewWeight::Auto).unwrap(),
+            "\"auto\""
+        );
+        assert_eq!(
+            serde_json::to_string(&ViewWeight::Fixed(1.0)).unwrap(),
+            "1.0"
+        );
+        for bad in ["\"bogus\"", "-1", "[1]"] {
+            let e = parse(bad).unwrap_err().to_string();
+            assert!(
+                e.contains("\"auto\" (from the cameras) or a weight >= 0"),
+                "{bad}: {e}"
+            );
+        }
     }
 }

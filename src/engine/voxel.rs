@@ -247,6 +247,11 @@ impl VoxelSet {
         }
     }
 
+    /// The set's 64-bit words, voxel `i` at bit `i % 64` of word `i / 64`.
+    pub fn words(&self) -> &[u64] {
+        &self.words
+    }
+
     pub fn count(&self) -> usize {
         self.words.iter().map(|w| w.count_ones() as usize).sum()
     }

@@ -15,6 +15,7 @@ use serde_json::Value;
 use voxarm::engine::camera::Camera;
 use voxarm::engine::pipeline::FramePipeline;
 use voxarm::engine::project::Project;
+use voxarm::engine::score::{auto_visible_weight, rig_observability};
 
 use crate::calib_formats::voxarm;
 
@@ -138,6 +139,13 @@ fn the_real_take_imports_carves_and_holds_the_marked_wrists() {
 
     let loaded = Project::load(&project).unwrap();
     let cameras = loaded.solved_cameras().unwrap();
+    // The four cameras look along the walkway in two pairs: some horizontal direction at the
+    // man is seen at under 45 deg by every camera, so the default (`fit.weights.visible`
+    // "auto") weighs the arms' visibility fully.
+    let o = rig_observability(&cameras, DVec3::new(-120.0, 0.0, 110.0));
+    println!("rig observability at the man: {o:.3}");
+    assert!(o < std::f64::consts::FRAC_1_SQRT_2, "{o}");
+    assert_eq!(auto_visible_weight(o, 2.0, 27.0), 1.0);
     let pipeline = FramePipeline::new(loaded, &project).unwrap();
     let marks = marks();
     assert_eq!(

@@ -157,8 +157,8 @@ pub fn arm_scores(
     explained: Option<&VoxelSet>,
 ) -> ArmScores {
     let s = arm_search(scorer, config, side, *pose, explained);
-    let upper = s.counts(&s.start, true, false, false);
-    let fore = s.counts(&s.start, false, true, false);
+    let upper = s.counts(&s.start, true, false, false).0;
+    let fore = s.counts(&s.start, false, true, false).0;
     let mut both = upper;
     both.add(fore);
     let w = &config.weights;

@@ -6,6 +6,7 @@ use glam::{DMat3, DVec3};
 use serde::{Deserialize, Serialize};
 
 use super::{joints_of, torso_observable};
+use crate::engine::camera::Camera;
 use crate::engine::carve::Hull;
 use crate::engine::fit::auto::{AutoError, AutoOptions, AutoPose, auto_pose};
 use crate::engine::fit::global::{ArmScores, arm_scores};
@@ -16,7 +17,7 @@ use crate::engine::pose::{
     ArmAngles, BodyPose, PARAM_COUNT, Side, TorsoPlacement, angles_from_directions,
 };
 use crate::engine::project::Project;
-use crate::engine::score::{Criterion, FrameScorer, HullIndex};
+use crate::engine::score::{Criterion, FrameScorer, HullIndex, ViewWeight};
 
 #[derive(Debug, thiserror::Error)]
 pub enum FramePoseError {
@@ -63,6 +64,21 @@ pub fn person_hull(project: &Project, hull: Hull, seed_cm: Option<DVec3>) -> Hul
 pub fn scorer_for<'a>(project: &'a Project, hull: &'a Hull) -> FrameScorer<'a> {
     FrameScorer::new(&project.model, hull.grid, &hull.set, hull.arm_voxels())
         .with_weights(project.fit.weights)
+        .with_views(&view_cameras(project))
+}
+
+/// The cameras whose views the scorer's view terms look through (none when both weights
+/// are set to 0; a camera that cannot be built has no say).
+fn view_cameras(project: &Project) -> Vec<Camera> {
+    let w = &project.fit.weights;
+    if w.silhouette <= 0.0 && matches!(w.visible, ViewWeight::Fixed(v) if v <= 0.0) {
+        return Vec::new();
+    }
+    project
+        .cameras
+        .iter()
+        .filter_map(|c| c.camera().ok())
+        .collect()
 }
 
 /// [`scorer_for`] with the hull's index kept from before ([`HullIndex::new`] of `hull.set`):
@@ -81,6 +97,7 @@ pub fn scorer_indexed<'a>(
         index,
     )
     .with_weights(project.fit.weights)
+    .with_views(&view_cameras(project))
 }
 
 /// Per arm, the confidence of `pose` on a hull ([`arm_confidence`]) with its index kept:
