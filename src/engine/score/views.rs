@@ -245,6 +245,19 @@ mod tests {
         Camera::look_at("c", [640, 480], 600.0, eye, DVec3::ZERO, DVec3::Z).unwrap()
     }
 
+    /// Cameras `distance` cm from `target` at these azimuths (deg), at `target`'s height plus
+    /// `rise`, looking at it.
+    fn ring(azimuths: &[f64], distance: f64, rise: f64, target: DVec3) -> Vec<Camera> {
+        azimuths
+            .iter()
+            .map(|a| {
+                let (s, c) = a.to_radians().sin_cos();
+                let eye = target + DVec3::new(distance * c, distance * s, rise);
+                Camera::look_at("c", [640, 480], 600.0, eye, target, DVec3::Z).unwrap()
+            })
+            .collect()
+    }
+
     /// A box of voxels `half` voxels each way in x and y around the grid's middle, 10 tall.
     fn slab(grid: &Grid, half: [i64; 2]) -> VoxelSet {
         let mut set = VoxelSet::new(grid.len());
@@ -298,15 +311,7 @@ mod tests {
     #[test]
     fn a_camera_looking_down_sees_every_direction_and_a_ring_leaves_a_ghost() {
         let at = DVec3::new(0.0, 0.0, 100.0);
-        let ring = |azimuths: &[f64]| -> Vec<Camera> {
-            azimuths
-                .iter()
-                .map(|a| {
-                    let (s, c) = a.to_radians().sin_cos();
-                    camera_at(DVec3::new(300.0 * c, 300.0 * s, 100.0))
-                })
-                .collect()
-        };
+        let ring = |azimuths: &[f64]| ring(azimuths, 300.0, 0.0, at);
         // Three cameras at the same height, 45 and 90 deg apart: the direction half way
         // across the widest gap is seen at 45 deg at best.
         let three = ring(&[0.0, 45.0, 135.0]);
@@ -418,25 +423,12 @@ mod tests {
                 }
             }
         }
-        let ring = |azimuths: &[f64]| -> Vec<Camera> {
-            azimuths
-                .iter()
-                .map(|a| {
-                    let (s, c) = a.to_radians().sin_cos();
-                    let eye = DVec3::new(400.0 * c, 400.0 * s, 120.0);
-                    Camera::look_at(
-                        "c",
-                        [640, 480],
-                        600.0,
-                        eye,
-                        DVec3::new(0.0, 0.0, 110.0),
-                        DVec3::Z,
-                    )
-                    .unwrap()
-                })
-                .collect()
-        };
-        let three = ring(&[0.0, 45.0, -45.0]);
+        let three = ring(
+            &[0.0, 45.0, -45.0],
+            400.0,
+            10.0,
+            DVec3::new(0.0, 0.0, 110.0),
+        );
         let scorer = FrameScorer::new(&model, g, &hull, &hull).with_views(&three);
         assert!(scorer.visible_weight() > 0.9, "{}", scorer.visible_weight());
         let base = scorer.cover_base(&torso).unwrap();
