@@ -1,5 +1,8 @@
-//! How much of each camera's view of the hull a model covers: the per-view term of the
-//! two-sided criterion ([`super::ScoreWeights::silhouette`]).
+//! What the cameras' views of the hull tell that the hull does not: how much of each view a
+//! part covers. Two terms of the two-sided criterion use it: the arms' visibility beside the
+//! torso and the other arm ([`super::ScoreWeights::visible`], by default weighed by the rig,
+//! [`rig_observability`], [`auto_visible_weight`]) and the torso's own coverage
+//! ([`super::ScoreWeights::silhouette`], off by default).
 //!
 //! A visual hull is the silhouettes' intersection, so it holds ghost volume wherever the
 //! cameras' rays leave room: with cameras looking along one line (a walkway filmed from
@@ -9,8 +12,9 @@
 //! torso as wide as the shoulders, and a turned trunk's projection leaves much of that
 //! silhouette uncovered. The hull re-projected into a camera is that camera's silhouette of
 //! it (every hull voxel projects onto the silhouette, and every silhouette pixel the hull
-//! reaches is some hull voxel's), so the term needs no masks: per camera, the share of the
-//! cells the hull projects onto that the model's hull voxels project onto too.
+//! reaches is some hull voxel's), so the terms need no masks: per camera, the share of the
+//! cells the hull projects onto that the model's hull voxels project onto too. An arm in the
+//! ghost in front of or behind the trunk is, likewise, hidden by the trunk in every view.
 //!
 //! Cells: square blocks of pixels about as wide as the torso's coarse sample spacing seen
 //! at the hull's middle, so that a solid part's samples leave no cell of its projection
