@@ -302,6 +302,19 @@ fn config_ui(ui: &mut egui::Ui, config: &mut SilhouetteConfig) {
                 egui::Slider::new(levels, 0.0..=THRESHOLD_MAX_LEVELS).text("Threshold (levels)"),
             );
         }
+        if !backdrop {
+            ui.checkbox(
+                &mut d.skin_on_skin,
+                "Skin over skin-coloured background is foreground",
+            )
+            .on_hover_text(
+                "Where the background itself has skin colour the difference cannot see bare \
+                     skin in front of it; the skin key decides there. For a background \
+                     estimated from the take (it holds the person's own colour where they \
+                     stood; `voxarm background` turns this on), not for a shot of a room with \
+                     beige walls",
+            );
+        }
     }
     if uses_skin(config.mode) && config.skin_model == SkinModel::default() {
         ui.label("Skin key (YCbCr, 8-bit levels)");
@@ -341,6 +354,8 @@ fn changed_field(a: &SilhouetteConfig, b: &SilhouetteConfig) -> &'static str {
         }
     } else if a.difference.shadow != b.difference.shadow {
         "shadow"
+    } else if a.difference.skin_on_skin != b.difference.skin_on_skin {
+        "skin over skin"
     } else if a.skin_model != b.skin_model {
         "skin model"
     } else if a.skin != b.skin {

@@ -4,7 +4,8 @@
 //! the project file and makes it the camera's background image (project saved atomically).
 //! Pixels never seen free of the person are transparent (alpha 0) in that PNG: the silhouette
 //! cutter takes them as foreground (the person stood there in every frame sampled) and their
-//! colour is only the plain median.
+//! colour is only the plain median. It also turns on `silhouette.difference.skin_on_skin`:
+//! where the plate took the person's own colour, their bare skin is found by the key alone.
 //!
 //! Prints per camera the share of pixels never seen free and the fewest free frames of the
 //! others. `--json`: `{"project", "frames",
@@ -130,6 +131,10 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
             "min_free_frames": plate.min_free_frames,
         }));
     }
+    // The plate holds the person's own colour where they stood: skin in front of it is
+    // found by the key alone (DifferenceConfig::skin_on_skin).
+    project.silhouette.difference.skin_on_skin = true;
+    text += "silhouette.difference.skin_on_skin on: skin in front of a skin-coloured plate is foreground\n";
     if !plates.skipped_frames.is_empty() {
         text += &format!(
             "frames left out (nothing could be carved): {:?}\n",

@@ -138,6 +138,10 @@ fn the_real_take_imports_carves_and_holds_the_marked_wrists() {
     }
 
     let loaded = Project::load(&project).unwrap();
+    assert!(
+        loaded.silhouette.difference.skin_on_skin,
+        "a plate estimated from the take holds the man's own colour: skin over it is foreground"
+    );
     let cameras = loaded.solved_cameras().unwrap();
     // The four cameras look along the walkway in two pairs: some horizontal direction at the
     // man is seen at under 45 deg by every camera, so the default (`fit.weights.visible`

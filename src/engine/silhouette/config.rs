@@ -110,17 +110,33 @@ pub struct DifferenceConfig {
     pub threshold: Threshold,
     /// What counts as a shadow or highlight with [`DistanceMetric::ShadowAware`].
     pub shadow: ShadowConfig,
+    /// Skin in front of a skin-coloured background is foreground: where the skin key accepts
+    /// the background pixel itself, the difference cannot tell bare skin from it, so a pixel
+    /// the key also takes for skin counts as foreground whatever the difference says. For
+    /// backgrounds estimated from the take (`voxarm background` turns it on), off otherwise
+    /// (see [`DifferenceConfig::default`]).
+    pub skin_on_skin: bool,
 }
 
 impl Default for DifferenceConfig {
     /// Euclidean distance (all three channels add up, so a low-contrast object is seen
     /// sooner than with the max), threshold from the measured noise ([`Threshold::Auto`]):
     /// the noise differs between cameras and sessions, a fixed number would not follow it.
+    ///
+    /// `skin_on_skin` off: in a shot of the empty scene a skin-coloured pixel is the room's
+    /// own surface (beige wall, wood, a lit beige floor whose noise crosses the key's edge),
+    /// which would show as foreground wherever it is seen. A background estimated from the
+    /// take holds the person's own colour wherever they stood for most of it (the README's
+    /// real take: 4-5 % of each plate is skin-coloured, the man's spot), so their bare chest
+    /// in front of it differs by nothing and the masks get holes exactly where the body is,
+    /// while the key still sees skin there: `voxarm background` turns it on. A backdrop with
+    /// no skin-coloured pixel (blue, green, the studio's) is not affected either way.
     fn default() -> Self {
         Self {
             metric: DistanceMetric::Euclidean,
             threshold: Threshold::Auto,
             shadow: ShadowConfig::default(),
+            skin_on_skin: false,
         }
     }
 }
@@ -238,6 +254,7 @@ impl SilhouetteConfig {
                 metric: overrides.metric.unwrap_or(self.difference.metric),
                 threshold: overrides.threshold.unwrap_or(self.difference.threshold),
                 shadow: overrides.shadow.unwrap_or(self.difference.shadow),
+                skin_on_skin: self.difference.skin_on_skin,
             },
             skin: overrides.skin.unwrap_or(self.skin),
             skin_model: overrides.skin_model.unwrap_or(self.skin_model),

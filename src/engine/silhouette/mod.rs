@@ -128,6 +128,10 @@ pub struct SilhouetteCutter {
     /// their skin label comes from the skin key alone. Stored as their indices: a few
     /// percent of the image, visited alone.
     unknown: Option<Vec<u32>>,
+    /// Pixels whose background the skin key accepts, with `difference.skin_on_skin` on
+    /// ([`DifferenceConfig::skin_on_skin`]): a skin pixel there is foreground. Their indices,
+    /// like `unknown`; none without a background.
+    skin_plate: Vec<u32>,
 }
 
 impl SilhouetteCutter {
@@ -144,11 +148,14 @@ impl SilhouetteCutter {
             }
             None => {}
         }
+        let skin = SkinTest::with_model(&config.skin, &config.skin_model);
+        let skin_plate = skin_plate(&config, skin, background.as_ref());
         Ok(Self {
-            skin: SkinTest::with_model(&config.skin, &config.skin_model),
+            skin,
             config,
             background,
             unknown: None,
+            skin_plate,
         })
     }
 
@@ -173,6 +180,25 @@ impl SilhouetteCutter {
                 .collect()
         });
         Ok(self)
+    }
+
+    /// Sets the pixels of skin in front of a skin-coloured background to foreground and skin.
+    fn fill_skin_on_skin(&self, image: &RgbImage, fg: &mut [u8], mut skin: Option<&mut [u8]>) {
+        let rgb = image.as_raw();
+        for &i in &self.skin_plate {
+            let i = i as usize;
+            let Some(p) = rgb.get(3 * i..3 * i + 3) else {
+                continue;
+            };
+            if self.skin.is_skin(p[0], p[1], p[2]) {
+                if let Some(f) = fg.get_mut(i) {
+                    *f = 1;
+                }
+                if let Some(s) = skin.as_deref_mut().and_then(|s| s.get_mut(i)) {
+                    *s = 1;
+                }
+            }
+        }
     }
 
     /// Sets the unknown pixels to foreground, and their skin label to the skin key's.
@@ -207,6 +233,7 @@ impl SilhouetteCutter {
             return Err(SilhouetteError::BackgroundMissing { mode: config.mode });
         }
         self.skin = SkinTest::with_model(&config.skin, &config.skin_model);
+        self.skin_plate = skin_plate(&config, self.skin, self.background.as_ref());
         self.config = config;
         Ok(())
     }
@@ -240,6 +267,7 @@ impl SilhouetteCutter {
         let (w, h) = (image.width() as usize, image.height() as usize);
         let (mut fg, mut skin) =
             pass::both(image.as_raw(), background.as_raw(), w, h, diff, self.skin);
+        self.fill_skin_on_skin(image, &mut fg, Some(&mut skin));
         self.fill_unknown(image, &mut fg, Some(&mut skin));
         let (fg, mut skin) = rayon::join(|| self.clean(fg, image), || self.clean(skin, image));
         // Both are 0/1 bytes.
@@ -265,6 +293,7 @@ impl SilhouetteCutter {
                 let background = self.background_for(image)?;
                 let test = self.diff_test(image, background);
                 let mut fg = pass::difference(image.as_raw(), background.as_raw(), w, h, test);
+                self.fill_skin_on_skin(image, &mut fg, None);
                 self.fill_unknown(image, &mut fg, None);
                 fg
             }
@@ -273,6 +302,7 @@ impl SilhouetteCutter {
                 let test = self.diff_test(image, background);
                 let (mut fg, mut skin) =
                     pass::both(image.as_raw(), background.as_raw(), w, h, test, self.skin);
+                self.fill_skin_on_skin(image, &mut fg, Some(&mut skin));
                 self.fill_unknown(image, &mut fg, Some(&mut skin));
                 skin
             }
@@ -340,6 +370,21 @@ impl SilhouetteCutter {
         let (w, h) = (image.width() as usize, image.height() as usize);
         cleanup::clean_bytes(bytes, w, h, &self.config.cleanup)
     }
+}
+
+/// The background pixels the key takes for skin, when the config asks for skin on skin.
+fn skin_plate(config: &SilhouetteConfig, key: SkinTest, background: Option<&RgbImage>) -> Vec<u32> {
+    let Some(bg) = background.filter(|_| config.difference.skin_on_skin) else {
+        return Vec::new();
+    };
+    let (w, h) = (bg.width() as usize, bg.height() as usize);
+    // Checked images are under 2^32 px (check_image): the indices fit u32.
+    pass::skin(bg.as_raw(), w, h, key)
+        .iter()
+        .enumerate()
+        .filter(|&(_, &b)| b != 0)
+        .map(|(i, _)| i as u32)
+        .collect()
 }
 
 /// Non-empty, and under 2^32 px (the blob labelling keeps run coordinates in u32).

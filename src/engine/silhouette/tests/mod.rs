@@ -433,4 +433,5 @@ fn config_round_trips_and_rejects_unknown_fields() {
 }
 
 mod shadow;
+mod skin_on_skin;
 mod unknown;

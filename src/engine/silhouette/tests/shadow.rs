@@ -135,6 +135,7 @@ fn shadow_range_is_checked_and_a_narrow_range_keeps_the_shadow_foreground() {
             metric: DistanceMetric::ShadowAware,
             threshold: Threshold::Auto,
             shadow,
+            ..DifferenceConfig::default()
         },
         ..SilhouetteConfig::default()
     };

@@ -25,6 +25,9 @@ fn unknown_pixels_are_foreground_and_keep_their_skin_label() {
         },
         difference: DifferenceConfig {
             threshold: Threshold::Levels(20.0),
+            // The ghost here is skin-coloured: without this the skin key alone would find
+            // the person (tests/skin_on_skin.rs), and the test is about the unknown pixels.
+            skin_on_skin: false,
             ..DifferenceConfig::default()
         },
         ..SilhouetteConfig::default()
