@@ -1,5 +1,5 @@
 //! The Silhouettes panel: a threshold change reaches the masks (and the volume); boxes
-//! dragged on skin and background learn a skin model.
+//! dragged on skin and background learn a skin model; the skin-over-skin checkbox is undoable.
 
 use egui::Pos2;
 use egui::accesskit::Role;
@@ -186,4 +186,32 @@ fn boxes_dragged_on_skin_and_background_learn_a_skin_model_that_undo_takes_back(
         doc(&harness).project.silhouette.skin_model,
         SkinModel::Box {}
     );
+}
+
+#[test]
+fn the_skin_over_skin_checkbox_sets_the_project_and_undo_takes_it_back() {
+    let path = project_copy("project_skin_on_skin_test");
+    let mut harness = harness(&path);
+    show_panel(&mut harness, Panel::Silhouettes);
+    wait_for_frame(&mut harness);
+    let on = |h: &egui_kittest::Harness<'_, WorkbenchApp>| {
+        doc(h).project.silhouette.difference.skin_on_skin
+    };
+    assert!(
+        !on(&harness),
+        "off unless the background came from the take"
+    );
+    harness
+        .get_by_label("Skin over skin-coloured background is foreground")
+        .click();
+    harness.run();
+    assert!(on(&harness));
+    // The studio's blue room has no skin-coloured pixel: the masks stay as they were.
+    wait_for_frame(&mut harness);
+    let with = mask_pixels(harness.state());
+    harness.get_by_label("Undo").click();
+    harness.run();
+    assert!(!on(&harness));
+    wait_for_frame(&mut harness);
+    assert_eq!(mask_pixels(harness.state()), with);
 }
