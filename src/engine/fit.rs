@@ -7,8 +7,7 @@
 //!   `torso_step_cm`; skipped when the model's torso is `fixed`;
 //! - per arm, hierarchically along the tree: the upper arm's flexion and abduction by its own
 //!   score; then the forearm's twist and elbow by the forearm's; then all 4 together by the
-//!   arm's pooled score (a local polish); with the elbow bent, the forearm also from twists
-//!   45 and 90 deg away ([`twists`]). Each search is coarse-to-fine over quantised
+//!   arm's pooled score (a local polish). Each search is coarse-to-fine over quantised
 //!   angles (steps halve down to `step_deg`, the paper's quantisation error) within the joint
 //!   limits. A *wide* search ([`FitOptions::wide`]) starts at `wide_step_deg` and reaches
 //!   `wide_reach` steps each way: a middle ground between the local search and the global
@@ -39,7 +38,6 @@ mod choose;
 pub mod global;
 mod shoulder;
 mod torso;
-mod twists;
 
 pub(crate) use choose::best_of;
 use torso::refine_torso_with_arms;
@@ -166,6 +164,17 @@ pub struct FitOptions {
 /// Penalty per squared degree away from the start: breaks ties, never outweighs a voxel.
 const STAY_PENALTY: f64 = 1e-7;
 
+/// Elbows bent more than this (deg) have a twist the forearm shows: at 30 deg the wrist
+/// swings on a circle of half the forearm's length as the upper arm twists.
+const BENT_ELBOW_DEG: f64 = 30.0;
+/// The other twists a bent arm's forearm is searched from: the local search reaches about
+/// 23 deg each way (8 + 4 + 2 + 1 deg steps, +-2 steps at the first), so 45 deg apart
+/// leaves no twist unreachable within +-112 deg.
+const TWIST_OFFSETS_DEG: [f64; 4] = [-90.0, -45.0, 45.0, 90.0];
+/// How much better (per sample of the arm) another twist's forearm must score to be taken:
+/// a hundredth of the arm, about 25 voxels, above a silhouette rim's noise.
+const TWIST_MARGIN: f64 = 0.01;
+
 struct ArmSearch<'s, 'a> {
     scorer: &'s FrameScorer<'a>,
     config: &'s FitConfig,
@@ -259,8 +268,7 @@ impl ArmSearch<'_, '_> {
         (total, reward)
     }
 
-    /// What the volume says of the parts asked for, without the motion prior.
-    fn evidence(&self, arm: &[f64; 4], upper: bool, fore: bool, coarse: bool) -> f64 {
+    fn score(&self, arm: &[f64; 4], upper: bool, fore: bool, coarse: bool) -> f64 {
         let (c, cover) = self.counts(arm, upper, fore, coarse);
         let value = match self.config.criterion {
             Criterion::Paper => c.ratio(),
@@ -268,14 +276,10 @@ impl ArmSearch<'_, '_> {
                 c.two_sided(&self.config.weights) + cover / c.total.max(1) as f64
             }
         };
-        value - STAY_PENALTY * squared_deg2(arm, &self.start)
-    }
-
-    fn score(&self, arm: &[f64; 4], upper: bool, fore: bool, coarse: bool) -> f64 {
         let prior = self.prior.map_or(0.0, |(centre, per_deg2)| {
             per_deg2 * squared_deg2(arm, &centre)
         });
-        self.evidence(arm, upper, fore, coarse) - prior
+        value - STAY_PENALTY * squared_deg2(arm, &self.start) - prior
     }
 
     /// Coarse-to-fine search over the parameters `dims` (indices into the arm's 4): `reach`
@@ -352,6 +356,36 @@ impl ArmSearch<'_, '_> {
         } else {
             self.other_twists(upper, arm)
         }
+    }
+
+    /// With the elbow bent, the twist swings the forearm round the upper arm's axis: a
+    /// forearm that went the wrong way round (across the belly instead of beside it, both in
+    /// the hull) sits in an optimum of its own that the local search cannot leave, since the
+    /// score drops in between. So the forearm is also searched from the twists
+    /// [`TWIST_OFFSETS_DEG`] away, and one of those kept when its whole-arm score is
+    /// [`TWIST_MARGIN`] higher.
+    fn other_twists(&self, upper: [f64; 4], found: [f64; 4]) -> [f64; 4] {
+        if found[3] < BENT_ELBOW_DEG {
+            return found;
+        }
+        let [lo, hi] = self.limits[2];
+        let mut best = found;
+        let mut best_score = self.score(&found, true, true, false) + TWIST_MARGIN;
+        for offset in TWIST_OFFSETS_DEG {
+            let twist = (found[2] + offset).clamp(lo, hi);
+            if (twist - found[2]).abs() < 0.5 * offset.abs() {
+                continue;
+            }
+            let mut arm = [upper[0], upper[1], twist, found[3]];
+            self.search(&mut arm, &[2, 3], (false, true), false);
+            self.polish(&mut arm);
+            let s = self.score(&arm, true, true, false);
+            if s > best_score {
+                best_score = s;
+                best = arm;
+            }
+        }
+        best
     }
 }
 
