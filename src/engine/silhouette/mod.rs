@@ -182,6 +182,13 @@ impl SilhouetteCutter {
         Ok(self)
     }
 
+    /// What the difference cannot see, filled in after it: skin in front of a skin-coloured
+    /// background, then the background's unknown pixels.
+    fn fill_plate_gaps(&self, image: &RgbImage, fg: &mut [u8], mut skin: Option<&mut [u8]>) {
+        self.fill_skin_on_skin(image, fg, skin.as_deref_mut());
+        self.fill_unknown(image, fg, skin);
+    }
+
     /// Sets the pixels of skin in front of a skin-coloured background to foreground and skin.
     fn fill_skin_on_skin(&self, image: &RgbImage, fg: &mut [u8], mut skin: Option<&mut [u8]>) {
         let rgb = image.as_raw();
@@ -233,7 +240,14 @@ impl SilhouetteCutter {
             return Err(SilhouetteError::BackgroundMissing { mode: config.mode });
         }
         self.skin = SkinTest::with_model(&config.skin, &config.skin_model);
-        self.skin_plate = skin_plate(&config, self.skin, self.background.as_ref());
+        // A threshold or clean-up edit leaves the plate's skin pixels as they were.
+        let old = &self.config;
+        if config.skin != old.skin
+            || config.skin_model != old.skin_model
+            || config.difference.skin_on_skin != old.difference.skin_on_skin
+        {
+            self.skin_plate = skin_plate(&config, self.skin, self.background.as_ref());
+        }
         self.config = config;
         Ok(())
     }
@@ -267,8 +281,7 @@ impl SilhouetteCutter {
         let (w, h) = (image.width() as usize, image.height() as usize);
         let (mut fg, mut skin) =
             pass::both(image.as_raw(), background.as_raw(), w, h, diff, self.skin);
-        self.fill_skin_on_skin(image, &mut fg, Some(&mut skin));
-        self.fill_unknown(image, &mut fg, Some(&mut skin));
+        self.fill_plate_gaps(image, &mut fg, Some(&mut skin));
         let (fg, mut skin) = rayon::join(|| self.clean(fg, image), || self.clean(skin, image));
         // Both are 0/1 bytes.
         for (s, &f) in skin.iter_mut().zip(&fg) {
@@ -293,8 +306,7 @@ impl SilhouetteCutter {
                 let background = self.background_for(image)?;
                 let test = self.diff_test(image, background);
                 let mut fg = pass::difference(image.as_raw(), background.as_raw(), w, h, test);
-                self.fill_skin_on_skin(image, &mut fg, None);
-                self.fill_unknown(image, &mut fg, None);
+                self.fill_plate_gaps(image, &mut fg, None);
                 fg
             }
             SilhouetteMode::SkinAndForeground => {
@@ -302,8 +314,7 @@ impl SilhouetteCutter {
                 let test = self.diff_test(image, background);
                 let (mut fg, mut skin) =
                     pass::both(image.as_raw(), background.as_raw(), w, h, test, self.skin);
-                self.fill_skin_on_skin(image, &mut fg, Some(&mut skin));
-                self.fill_unknown(image, &mut fg, Some(&mut skin));
+                self.fill_plate_gaps(image, &mut fg, Some(&mut skin));
                 skin
             }
             SilhouetteMode::Backdrop => {
